@@ -50,6 +50,7 @@ Garg V. K., Dukkipati R. V. (1984), *Dynamics of Railway Vehicle Systems*, ch. 5
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,25 +196,81 @@ def _guyan(K: np.ndarray, keep: np.ndarray, condense: np.ndarray) -> np.ndarray:
     return T
 
 
-def car3d(spec: CarSpec, speed: float, name: str | None = None) -> LinearCar3D:
-    """Build the 23-DOF car of ``spec`` at ``speed`` [m/s] in the solver's linear form.
+#: CarSpec fields that do not enter the linear form (labels, the car's placement in a train):
+#: a car's speed-independent frame is shared by the specs that agree in every other field
+_NOT_IN_FRAME = frozenset({"name", "kind", "count", "length", "front_overhang", "source"})
+#: at most this many frames are kept (least recently used dropped first)
+FRAME_CACHE_SIZE = 64
 
-    Creep coefficients: ``spec.creep`` if given, else from Hertz contact and Kalker's table at
-    the static wheel load of this car (:func:`tbi_taichi.contact.wheel_creep_coefficients`,
-    steel wheel on a 0.3 m rail crown).
 
-    Raises
-    ------
-    ValueError
-        Naming the car and the missing key when a 3D key of the car format is absent, or for
-        a speed that is not positive.
+@dataclass(frozen=True)
+class _Frame:
+    """The speed-independent part of a 3D car (:func:`car3d` before the creep terms).
+
+    Its arrays are read-only (shared by every build of the car); :func:`car3d` copies those it
+    hands out.
     """
-    label = name or spec.name or "car"
-    if not (np.isfinite(speed) and speed > 0):
-        raise ValueError(f"3D car {label!r}: speed = {speed!r} m/s, expected a positive number")
-    missing = _missing_3d_key(spec)
-    if missing is not None:
-        raise ValueError(f"3D car {label!r}: {missing}: missing; the 3D model needs this key")
+
+    names: tuple[str, ...]
+    nf: int
+    nw: int
+    nu: int
+    r0: float
+    b0: float
+    lam: float
+    creep: CreepCoefficients
+    axle_load: np.ndarray  # (nw,)
+    Mff: np.ndarray
+    Cs: np.ndarray
+    Ks: np.ndarray
+    Kp: np.ndarray  # suspension part only
+    Cp: np.ndarray
+    Mp: np.ndarray
+    react: dict  # generalized reaction rows of the prescribed DOF, Dk, Dc, Da, Ek, Ec, Ea
+    Da: np.ndarray  # output rows (speed-independent)
+    Ea: np.ndarray
+    w_static: np.ndarray
+    body_acc: np.ndarray
+    wheel_x: np.ndarray
+    flange: FlangeContact | None
+
+
+_FRAMES: OrderedDict = OrderedDict()
+
+
+def _frame_key(spec: CarSpec) -> tuple:
+    """Stable, hashable key of everything of ``spec`` the frame depends on (the spec is a frozen
+    pydantic model: its nested parts hash and compare by value)."""
+    return tuple((k, v) for k, v in spec if k not in _NOT_IN_FRAME)
+
+
+def clear_frame_cache() -> None:
+    """Forget every cached frame (tests; a process that edits car data in place never needs it:
+    the specs are frozen)."""
+    _FRAMES.clear()
+
+
+def _cached_frame(spec: CarSpec) -> _Frame:
+    key = _frame_key(spec)
+    frame = _FRAMES.get(key)
+    if frame is None:
+        frame = _build_frame(spec)
+        _FRAMES[key] = frame
+        while len(_FRAMES) > FRAME_CACHE_SIZE:
+            _FRAMES.popitem(last=False)
+    else:
+        _FRAMES.move_to_end(key)
+    return frame
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+def _build_frame(spec: CarSpec) -> _Frame:
+    """Assembly, Guyan reduction, static equilibrium, creep coefficients and the suspension part
+    of the solver form; the 3D keys are assumed present (:func:`car3d` checks them)."""
     car, (body,), bogies, wheelsets = multibody_car(spec, axes="xyz")
     bars = _add_optional_elements(car, spec, body, bogies)
     M, C, K = car.matrices()
@@ -261,6 +318,81 @@ def car3d(spec: CarSpec, speed: float, name: str | None = None) -> LinearCar3D:
         S[2 * j + 1, 4 * j + 1] = 1.0
     Mff, Cs, Ks = sub(Mr, f, f), sub(Cr, f, f), sub(Kr, f, f)
     Kp, Cp, Mp = -sub(Kr, f, p) @ S, -sub(Cr, f, p) @ S, -sub(Mr, f, p) @ S
+
+    # the speed-independent output rows: P from the reactions of the prescribed DOF
+    nout = 4 * nw
+    Da, Ea = np.zeros((nout, nf)), np.zeros((nout, nu))
+    w_static = np.zeros(nout)
+    react = dict(
+        Dk=-sub(Kr, p, f), Dc=-sub(Cr, p, f), Da=-sub(Mr, p, f),
+        Ek=-sub(Kr, p, p) @ S, Ec=-sub(Cr, p, p) @ S, Ea=-sub(Mr, p, p) @ S,
+    )  # fmt: skip
+    for j in range(nw):
+        out = slice(2 * j, 2 * j + 2)
+        Da[out] = _split(b0) @ react["Da"][out].copy()
+        Ea[out] = _split(b0) @ react["Ea"][out].copy()
+        w_static[out] = _split(b0) @ reaction_static[out]
+
+    body_acc = np.zeros((6, nf))
+    floor = spec.carbody.floor_height
+    zc = -float(floor) if floor is not None else car.bodies[body].position[2]
+    s = 0.5 * spec.bogie_spacing
+    for row, (axis, xp) in enumerate((a, x) for a in ("z", "y") for x in (0.0, s, -s)):
+        g = car.point_row(body, (xp, 0.0, zc), axis)
+        body_acc[row] = g[free]
+    x_front = car.bodies[wheelsets[0]].position[0]
+    wheel_x = np.array([x_front - car.bodies[w].position[0] for w in wheelsets])
+    flange = None
+    if ws.flange_clearance is not None:  # the spec holds both or neither
+        flange = FlangeContact(
+            clearance=float(ws.flange_clearance), stiffness=float(ws.flange_stiffness), radius=r0,
+            y_dofs=tuple(names.index(f"wheelset{j + 1}.y") for j in range(nw)),
+        )  # fmt: skip
+    ro = _readonly
+    return _Frame(
+        names=tuple(names), nf=nf, nw=nw, nu=nu, r0=r0, b0=b0, lam=lam, creep=creep,
+        axle_load=ro(axle_load.copy()), Mff=ro(Mff), Cs=ro(Cs), Ks=ro(Ks), Kp=ro(Kp), Cp=ro(Cp),
+        Mp=ro(Mp), react={k: ro(v) for k, v in react.items()}, Da=ro(Da), Ea=ro(Ea),
+        w_static=ro(w_static), body_acc=ro(body_acc), wheel_x=ro(wheel_x), flange=flange,
+    )  # fmt: skip
+
+
+def _split(b0: float) -> np.ndarray:
+    """(N, M) -> (P_L, P_R): the roll balance of a wheelset's two wheels."""
+    return np.array([[0.5, -0.5 / b0], [0.5, 0.5 / b0]])
+
+
+def car3d(spec: CarSpec, speed: float, name: str | None = None) -> LinearCar3D:
+    """Build the 23-DOF car of ``spec`` at ``speed`` [m/s] in the solver's linear form.
+
+    Creep coefficients: ``spec.creep`` if given, else from Hertz contact and Kalker's table at
+    the static wheel load of this car (:func:`tbi_taichi.contact.wheel_creep_coefficients`,
+    steel wheel on a 0.3 m rail crown).
+
+    Only the creep terms depend on the speed: the rest (assembly, Guyan reduction, static
+    equilibrium, creep coefficients, the suspension part of every matrix) is built once per
+    car data and cached (at most :data:`FRAME_CACHE_SIZE` cars); every call returns arrays of
+    its own.
+
+    Raises
+    ------
+    ValueError
+        Naming the car and the missing key when a 3D key of the car format is absent, or for
+        a speed that is not positive.
+    """
+    label = name or spec.name or "car"
+    if not (np.isfinite(speed) and speed > 0):
+        raise ValueError(f"3D car {label!r}: speed = {speed!r} m/s, expected a positive number")
+    missing = _missing_3d_key(spec)
+    if missing is not None:
+        raise ValueError(f"3D car {label!r}: {missing}: missing; the 3D model needs this key")
+    return _assemble(_cached_frame(spec), label, speed)
+
+
+def _assemble(fr: _Frame, label: str, speed: float) -> LinearCar3D:
+    """The creep terms at ``speed`` added to the frame ``fr``: the car at this speed."""
+    names, nf, nw, nu = fr.names, fr.nf, fr.nw, fr.nu
+    r0, b0, lam, creep, axle_load = fr.r0, fr.b0, fr.lam, fr.creep, fr.axle_load
     Kc, Cc = np.zeros((nf, nf)), np.zeros((nf, nf))
     Kcu, Ccu = np.zeros((nf, nu)), np.zeros((nf, nu))
     creep_rows = []  # per wheelset: (rows of F_y over x, x', u, u')
@@ -281,31 +413,27 @@ def car3d(spec: CarSpec, speed: float, name: str | None = None) -> LinearCar3D:
         yaw_rows.append(mz)
 
     # outputs: P from the reactions of the prescribed DOF, Q from the lateral contact force
+    # (Da, Ea and the static forces do not depend on the speed: the frame holds them)
     nout = 4 * nw
-    Dk, Dc, Da = (np.zeros((nout, nf)) for _ in range(3))
-    Ek, Ec, Ea = (np.zeros((nout, nu)) for _ in range(3))
-    w_static = np.zeros(nout)
-    react = dict(
-        Dk=-sub(Kr, p, f), Dc=-sub(Cr, p, f), Da=-sub(Mr, p, f),
-        Ek=-sub(Kr, p, p) @ S, Ec=-sub(Cr, p, p) @ S, Ea=-sub(Mr, p, p) @ S,
-    )  # fmt: skip
+    Dk, Dc = (np.zeros((nout, nf)) for _ in range(2))
+    Ek, Ec = (np.zeros((nout, nu)) for _ in range(2))
+    react = fr.react
     for j in range(nw):
         fyk, fyc, fyu, fyuc = creep_rows[j]
         # generalized reaction rows (z, rx); the lateral contact force acts r0 below the
         # wheelset's centre: moment about x of the rail's force on the wheelset = -r0 F_y, which
         # the wheelset passes on to the rails as +(-r0 F_y) in the roll channel
         rows = {}
-        for key in react:
+        for key in ("Dk", "Dc", "Ek", "Ec"):
             rows[key] = react[key][2 * j : 2 * j + 2].copy()
         rows["Dk"][1] += -r0 * fyk
         rows["Dc"][1] += -r0 * fyc
         rows["Ek"][1] += -r0 * fyu
         rows["Ec"][1] += -r0 * fyuc
-        split = np.array([[0.5, -0.5 / b0], [0.5, 0.5 / b0]])  # (N, M) -> (P_L, P_R)
+        split = _split(b0)
         out = slice(2 * j, 2 * j + 2)
-        for key, target in zip(("Dk", "Dc", "Da", "Ek", "Ec", "Ea"), (Dk, Dc, Da, Ek, Ec, Ea), strict=True):
+        for key, target in zip(("Dk", "Dc", "Ek", "Ec"), (Dk, Dc, Ek, Ec), strict=True):
             target[out] = split @ rows[key]
-        w_static[out] = split @ reaction_static[2 * j : 2 * j + 2]
         # Q of each wheel on the rail = -F_y / 2 (F_y: force of the rails on the wheelset)
         for side in range(2):
             r = 2 * nw + 2 * j + side
@@ -318,27 +446,14 @@ def car3d(spec: CarSpec, speed: float, name: str | None = None) -> LinearCar3D:
     for j, (mk, mc, mu, muc) in enumerate(yaw_rows):
         Yk[j], Yc[j], Yek[j], Yec[j] = mk, mc, mu, muc
 
-    body_acc = np.zeros((6, nf))
-    floor = spec.carbody.floor_height
-    zc = -float(floor) if floor is not None else car.bodies[body].position[2]
-    s = 0.5 * spec.bogie_spacing
-    for row, (axis, xp) in enumerate((a, x) for a in ("z", "y") for x in (0.0, s, -s)):
-        g = car.point_row(body, (xp, 0.0, zc), axis)
-        body_acc[row] = g[free]
-    x_front = car.bodies[wheelsets[0]].position[0]
-    wheel_x = np.array([x_front - car.bodies[w].position[0] for w in wheelsets])
-    flange = None
-    if ws.flange_clearance is not None:  # the spec holds both or neither
-        flange = FlangeContact(
-            clearance=float(ws.flange_clearance), stiffness=float(ws.flange_stiffness), radius=r0,
-            y_dofs=tuple(names.index(f"wheelset{j + 1}.y") for j in range(nw)),
-        )  # fmt: skip
+    Cs, Ks = fr.Cs.copy(), fr.Ks.copy()
     return LinearCar3D(
-        name=label, speed=float(speed), wheel_x=wheel_x,
-        M=Mff, C=Cs + Cc, K=Ks + Kc, Kp=Kp + Kcu, Cp=Cp + Ccu, Mp=Mp,
-        Dk=Dk, Dc=Dc, Da=Da, Ek=Ek, Ec=Ec, Ea=Ea, static_wheel_force=w_static,
-        body_acc=body_acc, free_dofs=tuple(names), creep=creep, contact_semi_span=b0,
-        suspension_C=Cs, suspension_K=Ks, yaw_moment=(Yk, Yc, Yek, Yec), flange=flange,
+        name=label, speed=float(speed), wheel_x=fr.wheel_x.copy(),
+        M=fr.Mff.copy(), C=fr.Cs + Cc, K=fr.Ks + Kc, Kp=fr.Kp + Kcu, Cp=fr.Cp + Ccu, Mp=fr.Mp.copy(),
+        Dk=Dk, Dc=Dc, Da=fr.Da.copy(), Ek=Ek, Ec=Ec, Ea=fr.Ea.copy(),
+        static_wheel_force=fr.w_static.copy(), body_acc=fr.body_acc.copy(), free_dofs=names,
+        creep=creep, contact_semi_span=b0, suspension_C=Cs, suspension_K=Ks,
+        yaw_moment=(Yk, Yc, Yek, Yec), flange=fr.flange,
     )  # fmt: skip
 
 

@@ -25,6 +25,7 @@ inertia, gravity and suspension forces; the 3D car adds the creep forces
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -362,16 +363,28 @@ def train_from_cars(name: str, specs: list[CarSpec], model: str = "2d", speed: f
 
 
 def train_3d(name: str, specs: tuple[CarSpec, ...], car_offsets: np.ndarray, speed: float) -> Train:
-    """The 3D train at ``speed`` [m/s]; cars with equal data share one build."""
-    from .car3d import car3d
+    """The 3D train at ``speed`` [m/s]; cars with equal data share one build.
+
+    Cars that differ only in what the linear form does not see (name, placement in the train:
+    :func:`.car3d._frame_key`) share the arrays of one build under their own names; the
+    speed-independent part of every car is cached across speeds (:func:`.car3d.car3d`).
+    """
+    from .car3d import _frame_key, car3d
 
     built: dict[int, LinearCar] = {}
+    by_frame: dict[tuple, LinearCar] = {}  # one build a frame at this speed
     cars = []
     for spec in specs:
         key = next((k for k, s in built.items() if specs[k] == spec), None)
         if key is None:
             key = len(cars)
-            built[key] = car3d(spec, speed).solver_form()
+            fk = _frame_key(spec)
+            car = by_frame.get(fk)
+            if car is None:
+                car = by_frame[fk] = car3d(spec, speed).solver_form()
+            elif car.name != (spec.name or "car"):  # the label car3d gives it
+                car = dataclasses.replace(car, name=spec.name or "car")
+            built[key] = car
         cars.append(built[key])
     return Train(name=name, model="3d", cars=tuple(cars), car_offsets=np.asarray(car_offsets, float),
                  specs=tuple(specs), speed=float(speed))
