@@ -470,6 +470,27 @@ def _governing_of(
     return gu, gv, gl, governing
 
 
+def _unconverged_notes(ds: xr.Dataset, value: xr.DataArray) -> list[str]:
+    """The instances behind ``value`` whose inter-history iteration stopped at
+    ``max_iterations`` without meeting the tolerance, named: their values are the last
+    iteration's, not a converged result."""
+    if "converged" not in ds:
+        return []
+    conv = ds["converged"]
+    if not all(d in value.dims for d in conv.dims):
+        return []
+    bad = np.flatnonzero(~conv.values.astype(bool).ravel())
+    if bad.size == 0:
+        return []
+    residual = ds["residual"].values.ravel() if "residual" in ds else None
+    named = []
+    for i in bad[:5]:
+        where = _governing_text(_coords_at(conv, int(i)))
+        named.append(f"{where} (change {residual[i]:.2g})" if residual is not None else where)
+    more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+    return [f"NOT CONVERGED within max_iterations at {'; '.join(named)}{more}: those values are the last iteration's"]
+
+
 def _governing_text(g: dict[str, Any]) -> str:
     return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in g.items())
 
@@ -571,6 +592,7 @@ def evaluate_check(
                 statistic=stat_text, notes=notes, confirmed=confirmed,
             )
         notes.append(unknown)
+    notes += _unconverged_notes(ds, value)
     reason = "; ".join(notes)
     if check.advisory:
         reason = f"advisory (does not set the exit code): {check.note or ''} {reason}".strip()

@@ -204,6 +204,7 @@ def _response_to_batch(responses: list[InstanceResponse], train: Train, cars: li
     out = BatchResult(
         n_steps=n_steps, time_step=dt,
         iterations=np.array([r.iterations for r in responses]), residual=np.array([r.residual for r in responses]),
+        converged=np.ones(len(responses), dtype=bool),  # direct coupled: nothing to iterate
         wheel_force_max=np.array([P.max() for P, _ in forces]),
         wheel_force_min=np.array([P.min() for P, _ in forces]),
         unloading_max=np.array([((static[None] - P) / static[None]).max() for P, _ in forces]),
@@ -265,7 +266,7 @@ def solve(cfg, models: Models, backend: Backend | None, progress: Callable | Non
             # of the kept cars only (bytes_per_instance counts the channels)
             n_wheels=models.train.n_wheelsets * models.train.rail_inputs, n_cars=len(cars) if keep else 0,
             n_points=len(bridge.points),
-            keep_histories=keep, flange=any(c.flange is not None for c in models.train.cars),
+            keep_histories=keep, flange=any(c.flange is not None for c in models.train.cars), backend=backend,
         )]
     parts = []
     done = 0
@@ -274,7 +275,8 @@ def solve(cfg, models: Models, backend: Backend | None, progress: Callable | Non
             train=models.train, bridge=bridge, profiles=models.profiles,
             speeds=np.array([i.speed for i in chunk]), profile_of=np.array([i.sample_index for i in chunk]),
             time_step=a.time_step, approach_length=a.approach_length, tolerance=a.tolerance,
-            max_iterations=a.max_iterations, history_cars=cars, history_wheelsets=wheelsets, keep_histories=keep,
+            max_iterations=a.max_iterations, acceleration=a.acceleration, history_cars=cars,
+            history_wheelsets=wheelsets, keep_histories=keep,
         )
         parts.append((chunk, solve_batch(req, backend)))
         done += len(chunk)
@@ -401,6 +403,7 @@ def run(path_or_config, *, progress: Callable | None = None) -> xr.Dataset:
         "time_step": a.time_step,
         "tolerance": a.tolerance,
         "max_iterations": a.max_iterations,
+        "acceleration": a.acceleration if a.solver != "reference" else "none",
         "approach_length": a.approach_length,
         # the irregularity fades in over this range of x (m) on the approach (build_profiles)
         "irregularity_fade_in_m": [fade_in_range(cfg, b)[0], sum(fade_in_range(cfg, b))],
@@ -412,7 +415,7 @@ def run(path_or_config, *, progress: Callable | None = None) -> xr.Dataset:
         "n_modes_used": int(merged["n_modes_used"]),
         "static_axle_load_max_n": float(models.train.static_wheel_loads.sum(axis=1).max()),
         "irregularity": cfg.irregularity.spectrum if cfg.irregularity.profile is None else str(cfg.irregularity.profile),
-        "converged": int(np.all(merged["residual"] <= a.tolerance)) if a.solver != "reference" else 1,
+        "converged": int(np.all(merged["converged"])),
         "codes": list(a.codes),
         "assessment_inputs": json.dumps(cfg.assessment.inputs(), sort_keys=True),
         **_config_text(cfg),

@@ -35,8 +35,15 @@ def expand_instances(speeds_ms: list[float], n_samples: int, n_variants: int = 1
     return out
 
 
-def memory_budget_bytes(fraction: float = 0.4) -> int:
-    """Part of the memory available now that one chunk may use."""
+def memory_budget_bytes(fraction: float = 0.4, backend=None) -> int:
+    """Part of the memory available now that one chunk may use: the GPU's where the batch
+    runs on one (the arrays live there; the host keeps only a copy of the results), else the
+    host's."""
+    from .solver.backend import device_memory_free
+
+    device = device_memory_free(backend) if backend is not None else None
+    if device is not None:
+        return int(device * fraction)
     return int(psutil.virtual_memory().available * fraction)
 
 
@@ -55,13 +62,14 @@ def chunk_instances(
     flange: bool = False,
     budget_bytes: int | None = None,
     max_chunk: int = 256,
+    backend=None,
 ) -> list[list[Instance]]:
     """Groups of instances whose batch arrays fit the memory budget.
 
     Instances of similar duration go together (sorted by speed) so that padding to the longest
     crossing of a chunk wastes little.
     """
-    budget = memory_budget_bytes() if budget_bytes is None else budget_bytes
+    budget = memory_budget_bytes(backend=backend) if budget_bytes is None else budget_bytes
     order = sorted(instances, key=lambda inst: (-inst.speed, inst.index))
     chunks: list[list[Instance]] = []
     current: list[Instance] = []

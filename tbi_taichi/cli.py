@@ -106,6 +106,28 @@ LATERAL_COLUMNS = (
 )
 
 
+def unconverged_lines(ds) -> list[str]:
+    """One line per instance that met no tolerance within max_iterations, named by its
+    coordinates (speed in km/h, sample, ...), with its last change (the results'
+    ``converged``, ``iterations`` and ``residual``)."""
+    if "converged" not in ds:
+        return []
+    import numpy as np  # here, not at the top: ``tbi-check --help`` imports no numpy
+
+    conv = ds["converged"]
+    tol = ds.attrs.get("tolerance")
+    lines = []
+    for index in zip(*np.nonzero(~conv.values.astype(bool)), strict=True):
+        at = dict(zip(conv.dims, index, strict=True))
+        where = ", ".join(f"{d} {conv[d].values[i]:g}{' km/h' if d == 'speed' else ''}" if d in conv.coords else f"{d} {i}"
+                          for d, i in at.items())
+        r = float(ds["residual"].values[index])
+        it = int(ds["iterations"].values[index])
+        lines.append(f"{where}: not converged after {it} iterations (last change {r:.2g} against the "
+                     f"tolerance {tol}); its results are the last iteration's: raise analysis.max_iterations")
+    return lines
+
+
 def maxima_tables(ds) -> list[Table]:
     """Maxima per speed (worst over samples and points): vertical, then lateral where the
     vehicle model has lateral dynamics (the vertical models write no lateral variables)."""
@@ -204,9 +226,9 @@ def check_cmd(config: Path, report_dir: Path | None, codes: tuple[str, ...], as_
         for table in maxima_tables(ds):
             out.print(table)
         out.print(render_verdict_table(verdicts))
-        if not bool(ds.attrs.get("converged", 1)):
-            err.print("[yellow]warning:[/] some instances did not converge within max_iterations; see the residual column")
         out.print(f"results: {directory / 'results.nc'}")
+    for line in unconverged_lines(ds):
+        err.print(f"[yellow]warning:[/] {line}", highlight=False)
     sys.exit(exit_code(verdicts))
 
 

@@ -74,6 +74,7 @@ _ERROR_TYPE = "tbi_config"  # pydantic error type of the errors raised by this m
 
 VehicleModel = Literal["moving-force", "sprung-mass", "2d", "3d"]
 SolverName = Literal["inter-history", "reference"]
+AccelerationName = Literal["impedance", "none"]
 BackendName = Literal["auto", "cpu", "gpu", "numpy"]
 PrecisionName = Literal["f64", "f32"]
 Continuity = Literal["simply-supported", "continuous"]
@@ -362,7 +363,11 @@ class AnalysisConfig(_Table):
     time_step: PositiveFloat = 0.001  # s
     vehicle_model: VehicleModel = "2d"
     solver: SolverName = "inter-history"
-    tolerance: PositiveFloat = 1e-4  # relative change of the wheel/rail force histories
+    # largest change in the last iteration of what the checks read: the dynamic rail loads
+    # (vertical, lateral, moments, each against its own dynamic part) and the deck histories
+    # at the output points (solver/convergence.py)
+    tolerance: PositiveFloat = 3e-3
+    acceleration: AccelerationName = "impedance"  # "none": the paper's plain update
     max_iterations: int = Field(30, ge=1)
     backend: BackendName = "auto"
     precision: PrecisionName = "f64"

@@ -10,12 +10,16 @@ a zero would read as a computed value, so the checks say "not computed" instead.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import xarray as xr
 
-from .batch import Instance
 from .contact import derailment_ratio
-from .solver.interhistory import BatchResult
+
+if TYPE_CHECKING:  # annotations only: reading a results file imports no solver
+    from .batch import Instance
+    from .solver.interhistory import BatchResult
 
 WHEELS = ("left", "right")
 
@@ -39,6 +43,8 @@ def merge_chunks(parts: list[tuple[list[Instance], BatchResult]]) -> tuple[list[
     for name in ("n_steps", "iterations", "residual", "wheel_force_max", "wheel_force_min", "unloading_max",
                  "carbody_acc_max", "deck_peak"):
         merged[name] = np.concatenate([getattr(r, name) for _, r in parts])
+    merged["converged"] = np.concatenate([np.ones(r.n_steps.size, dtype=bool) if r.converged is None else r.converged
+                                          for _, r in parts])
     lateral = [bool(r.lateral) for _, r in parts]
     if len(set(lateral)) > 1:
         raise ValueError("merge_chunks: chunks of lateral and vertical models cannot be merged")
@@ -56,18 +62,24 @@ def merge_chunks(parts: list[tuple[list[Instance], BatchResult]]) -> tuple[list[
         if any(a is None for a in arrays):
             merged[name] = None
             continue
-        padded = []
+        # one array for every chunk, NaN after each instance's own end: each instance's record
+        # is copied once into it (not copied, padded and concatenated: three copies of the
+        # largest arrays of the run)
+        shape = list(arrays[0].shape)
+        shape[0] = sum(a.shape[0] for a in arrays)
+        shape[time_axis] = n_max
+        out = np.full(shape, np.nan, dtype=np.result_type(*arrays))
+        row = 0
         for (_chunk, r), a in zip(parts, arrays, strict=False):
-            a = a.copy()
-            # blank everything after each instance's own end
+            if a.shape[time_axis] > n_max or a.shape[1:time_axis] + a.shape[time_axis + 1:] != tuple(
+                    shape[1:time_axis] + shape[time_axis + 1:]):
+                raise ValueError(f"merge_chunks: {name} of shape {a.shape} does not fit {tuple(shape)}")
             for k, n in enumerate(r.n_steps):
                 idx = [k] + [slice(None)] * (a.ndim - 1)
-                idx[time_axis] = slice(int(n), None)
-                a[tuple(idx)] = np.nan
-            pad = [(0, 0)] * a.ndim
-            pad[time_axis] = (0, n_max - a.shape[time_axis])
-            padded.append(np.pad(a, pad, constant_values=np.nan))
-        merged[name] = np.concatenate(padded)
+                idx[time_axis] = slice(0, int(n))
+                out[(row + k,) + tuple(idx[1:])] = a[tuple(idx)]
+            row += a.shape[0]
+        merged[name] = out
     merged["time_step"] = parts[0][1].time_step
     merged["n_modes_used"] = parts[0][1].n_modes_used
     return instances, merged
@@ -130,7 +142,8 @@ def build_dataset(
         "carbody_acc_z_max": (("speed", "sample"), body[..., :3].max(axis=(2, 3)), {"units": "m/s2", "long_name": "car-body vertical acceleration, max over cars and the points above the car centre and bogie centres"}),
         "carbody_acc_z_max_per_car": (("speed", "sample", "car_all"), body[..., :3].max(axis=3), {"units": "m/s2"}),
         "iterations": (("speed", "sample"), g(merged["iterations"]), {"units": "1", "long_name": "inter-history iterations"}),
-        "residual": (("speed", "sample"), g(merged["residual"]), {"units": "1", "long_name": "final relative change of the wheel/rail forces"}),
+        "residual": (("speed", "sample"), g(merged["residual"]), {"units": "1", "long_name": "change in the last inter-history iteration, the largest of the dynamic rail loads (vertical, lateral, moments) and the deck histories at the output points"}),
+        "converged": (("speed", "sample"), g(merged["converged"]).astype(bool), {"long_name": "met the tolerance within max_iterations"}),
         "n_steps": (("speed", "sample"), g(merged["n_steps"]), {"units": "1"}),
         "static_wheel_load": (("wheelset", "wheel"), static[history_wheelsets], {"units": "N", "long_name": "static vertical wheel load P_static"}),
         # the whole train's lightest axle: a limit that grows with the axle load (H <= 10 + P0/3)

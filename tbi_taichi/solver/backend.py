@@ -95,3 +95,28 @@ def init(backend: str = "auto", precision: str = "f64") -> Backend:
     result = Backend("taichi", arch_name, precision, note)
     _state.update(key=key, backend=result)
     return result
+
+
+#: what a batch may take of a GPU whose free memory cannot be read (Vulkan, no nvidia-smi)
+UNKNOWN_DEVICE_MEMORY = 2 * 1024**3
+
+
+def device_memory_free(backend: Backend) -> int | None:
+    """Free memory of the GPU the backend runs on, in bytes; None on the CPU (the host's
+    memory is the limit there). CUDA: as ``nvidia-smi`` reports it for the first device
+    (Taichi runs on that one); any other GPU, or no answer: :data:`UNKNOWN_DEVICE_MEMORY`."""
+    if not backend.is_gpu:
+        return None
+    if backend.arch == "cuda":
+        import shutil
+        import subprocess
+
+        exe = shutil.which("nvidia-smi")
+        if exe:
+            try:
+                out = subprocess.run([exe, "--query-gpu=memory.free", "--format=csv,noheader,nounits", "-i", "0"],
+                                     capture_output=True, text=True, timeout=10, check=True).stdout
+                return int(float(out.strip().splitlines()[0]) * 1024**2)
+            except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+                pass
+    return UNKNOWN_DEVICE_MEMORY

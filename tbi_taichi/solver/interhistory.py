@@ -19,6 +19,7 @@ import numpy as np
 from ..bridge.modal import ModalBridge
 from ..vehicle.model import Train
 from .backend import Backend
+from .convergence import RESIDUAL_NAMES, channel_group, deck_residuals, load_residuals, residuals
 from .crossing import plan_crossing
 from .packing import pack_bridge, pack_profiles, pack_train, sdof_recurrence
 
@@ -37,6 +38,7 @@ class BatchRequest:
     tolerance: float = 1e-4
     max_iterations: int = 30
     relaxation: float = 1.0
+    acceleration: str = "impedance"  # the impedance step (kernels.impedance_update); "none": the paper's update
     rail_index: int = 0
     history_cars: list[int] = field(default_factory=list)  # car indices from 0
     history_wheelsets: list[int] = field(default_factory=list)  # wheelset indices from 0
@@ -55,7 +57,7 @@ class BatchResult:
     n_steps: np.ndarray  # (n_inst,)
     time_step: float
     iterations: np.ndarray  # (n_inst,)
-    residual: np.ndarray  # (n_inst,)
+    residual: np.ndarray  # (n_inst,) the largest of ``residual_parts``
     wheel_force_max: np.ndarray  # (n_inst,) max P over wheels [N]
     wheel_force_min: np.ndarray  # (n_inst,) min P over wheels [N]
     unloading_max: np.ndarray  # (n_inst,) max (P̄ − P)/P̄ over wheels
@@ -71,6 +73,8 @@ class BatchResult:
     carbody_acc: np.ndarray | None = None  # (n_inst, n_hist_cars, n_max, 6)
     n_modes_used: int = 0
     lateral: bool = False  # the model has lateral dynamics (3D)
+    converged: np.ndarray | None = None  # (n_inst,) bool: met the tolerance within max_iterations
+    residual_parts: np.ndarray | None = None  # (n_inst, 5) last change by :data:`.convergence.RESIDUAL_NAMES`
 
 
 class _Arrays:
@@ -104,6 +108,12 @@ class _Arrays:
         return arr.to_numpy() if self.taichi else arr
 
 
+#: steps over which the impedance step holds the train's feed-through onto the modes: the
+#: wheels cross a rail segment (a few metres) in tens of steps, and the value only shapes the
+#: path to the fixed point
+IMPEDANCE_STRIDE = 8
+
+
 def _kernels(backend: Backend):
     if backend.name == "taichi":
         from . import kernels
@@ -116,13 +126,15 @@ def _kernels(backend: Backend):
 
 def bytes_per_instance(n_steps: int, n_modes: int, n_wheels: int, n_cars: int, n_points: int, keep: bool,
                        flange: bool = False) -> int:
-    """Memory one instance needs in the batch arrays (8-byte floats): modal histories, two
-    rail-load histories (``n_wheels``: rail-load channels, n_wheelsets · rail_inputs), the
-    flange-force history (``flange``; counted one a channel, an overestimate: it is one a
-    wheelset) and, kept, deck and car-body histories (6 channels a kept car)."""
-    per_step = 4 * n_modes + 2 * n_wheels + (4 * n_points + 6 * n_cars if keep else 0)
+    """Memory one instance needs in the batch arrays (8-byte floats): modal histories (q, q',
+    q'', the bridge input and the newest modal loads, and the impedance step's feed-through,
+    held over :data:`IMPEDANCE_STRIDE` steps), two rail-load histories (``n_wheels``: rail-load channels, n_wheelsets · rail_inputs), the
+    deck histories at the output points (the convergence test compares them between
+    iterations, kept or not), the flange-force history (``flange``; counted one a channel, an
+    overestimate: it is one a wheelset) and, kept, car-body histories (6 channels a kept car)."""
+    per_step = 5 * n_modes + 3 * n_modes / IMPEDANCE_STRIDE + 2 * n_wheels + 4 * n_points + (6 * n_cars if keep else 0)
     per_step += n_wheels if flange else 0
-    return 8 * n_steps * per_step
+    return int(8 * n_steps * per_step)
 
 
 def _speed_groups(train: Train, speeds: np.ndarray) -> tuple[list[Train], np.ndarray]:
@@ -171,20 +183,20 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     q = arr.zeros((n_inst, n_max, n_modes))
     qd = arr.zeros((n_inst, n_max, n_modes))
     qdd = arr.zeros((n_inst, n_max, n_modes))
-    load = arr.zeros((n_inst, n_max, n_modes))
+    load = arr.zeros((n_inst, n_max, n_modes))  # the bridge pass's input
+    load_new = arr.zeros((n_inst, n_max, n_modes))  # Φᵀ N of the newest vehicle pass
     force = arr.zeros((n_inst, n_max, train.n_inputs))
     force_prev = arr.zeros((n_inst, n_max, train.n_inputs))
     body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_max if hist_cars.size else 1, 6))
     body_max = arr.zeros((n_inst, train.n_cars, 6))
     in_registers = train.in_registers
-    nf, nu = train.mats["A"].shape[1], train.mats["Kp"].shape[2]
-    work = arr.zeros((n_inst, train.n_cars, 4 * nf + 3 * nu) if not in_registers else (1, 1, 1))
+    work = arr.zeros((1, 1, 1))  # the kernels keep each car's state in the thread
     # flange forces of every wheelset (3D cars with flange contact), read by the wheel summaries
     has_flange = train.flange
     flange_hist = arr.zeros((n_inst, n_max, train.n_wheels) if has_flange else (1, 1, 1))
     flange_par = arr.put(train.flange_par if has_flange else np.zeros((1, 3)))
     flange_dof = arr.put(train.flange_dof if has_flange else np.zeros((1, 1)), integer=True)
-    mats = {k: arr.put(v) for k, v in train.mats.items()}
+    mats = {k: arr.put(v, integer=np.issubdtype(v.dtype, np.integer)) for k, v in train.mats.items()}
     car = dict(
         car_op=arr.put(train.car_op, integer=True), car_wheel0=arr.put(train.car_wheel0, integer=True),
         wheel_offset=arr.put(train.wheel_offset),
@@ -196,7 +208,16 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     tzo = arr.put(2.0 * zeta * omega)
     om2 = arr.put(omega**2)
     d_slot = arr.put(slot, integer=True)
-    resid = arr.zeros((n_inst,))
+    d_static = arr.put(req.train.static_loads)
+    load_sums = arr.zeros((n_inst, 3, 2))
+    d_channel_group = arr.put(channel_group(nc, train.n_inputs), integer=True)
+    shapes = arr.put(bridge.point_shapes if bridge.n_modes else np.zeros((n_points, 2, 1)))
+    # the deck at the output points, this iteration's against the last (kept or not, the
+    # convergence test reads the whole histories)
+    disp = arr.zeros((n_inst, n_max, n_points, 2))
+    acc = arr.zeros((n_inst, n_max, n_points, 2))
+    deck_delta = arr.zeros((n_inst, n_points, 2, 2))
+    peak = arr.zeros((n_inst, n_points, 2, 2))
 
     def vehicle():
         K.vehicle_pass(
@@ -209,47 +230,73 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             flange_par, flange_dof, flange_hist, has_flange,
         )
 
-    def bridge_pass():
+    def modal_loads(target):
+        """Φᵀ N of the newest rail loads into ``target``."""
         K.modal_load(active, d_speed, d_nsteps, seg["seg_x0"], seg["seg_x1"], seg["seg_mode"], seg["seg_coef"],
-                     car["wheel_offset"], x_front0, dt, force_prev, load, nc)
+                     car["wheel_offset"], x_front0, dt, force, target, nc)
+
+    def bridge_pass():
         K.modal_integrate(active, d_nsteps, rec, tzo, om2, load, q, qd, qdd)
+        K.deck_change(active, d_nsteps, q, qdd, shapes, disp, acc, deck_delta, peak)
+
+    def load_step() -> np.ndarray:
+        K.force_change(active, d_nsteps, force, force_prev, d_static, d_channel_group, load_sums, 64)
+        return load_residuals(arr.get(load_sums), req.train.static_loads, n_steps, nc)
 
     iterations = np.zeros(n_inst, dtype=np.int64)
-    residual = np.full(n_inst, np.nan)
+    residual = np.zeros((n_inst, len(RESIDUAL_NAMES)))
     # step 1: rigid bridge (q = 0)
     vehicle()
-    K.force_residual(active, d_nsteps, force, force_prev, 1.0, resid)  # force_prev <- force
-    if bridge.n_modes == 0:
-        residual[:] = 0.0
-    else:
+    load_step()  # force_prev <- force
+    converged = np.ones(n_inst, dtype=bool)
+    if bridge.n_modes:
+        converged[:] = False
+        modal_loads(load)
+        if req.acceleration == "impedance":
+            impedance = arr.zeros((n_inst, (n_max + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3))
+            K.rail_impedance(active, d_speed, d_nsteps, d_group, seg["seg_x0"], seg["seg_x1"], seg["seg_mode"],
+                             seg["seg_coef"], car["wheel_offset"], x_front0, dt, arr.put(train.feedthrough()),
+                             impedance, IMPEDANCE_STRIDE, nc)
+
+        def update():
+            if req.acceleration == "impedance":
+                K.impedance_update(active, d_nsteps, rec, tzo, om2, impedance, IMPEDANCE_STRIDE, load, load_new)
+            else:
+                K.relaxed_update(active, d_nsteps, req.relaxation, load, load_new)
         for k in range(1, req.max_iterations + 1):
             bridge_pass()
+            deck = deck_residuals(arr.get(deck_delta), arr.get(peak))
             vehicle()
-            K.force_residual(active, d_nsteps, force, force_prev, req.relaxation, resid)
-            r = arr.get(resid)
+            r = residuals(load_step(), deck)
+            modal_loads(load_new)
             running = active_np.astype(bool)
             iterations[running] = k
             residual[running] = r[running]
-            done = running & (r < req.tolerance)
+            done = running & (r.max(axis=1) < req.tolerance)
+            converged |= done
             active_np = np.where(done, 0, active_np).astype(np.int32)
             if progress is not None:
                 progress(k, int(active_np.sum()))
             if not active_np.any():
                 break
+            # the next bridge input from this pass's modal loads (and, accelerated, the last ones)
             active = arr.put(active_np, integer=True)
-    # deck response at the output points (from the last bridge pass) and summaries
+            update()
+        # the deck outputs from the final loads: the modal loads of the last vehicle pass
+        active = arr.put(np.ones(n_inst, dtype=np.int32), integer=True)
+        K.relaxed_update(active, d_nsteps, 1.0, load, load_new)
+        bridge_pass()
+    else:
+        K.deck_change(active, d_nsteps, q, qdd, shapes, disp, acc, deck_delta, peak)
     keep = int(req.keep_histories)
-    disp = arr.zeros((n_inst, n_max, n_points, 2) if keep else (1, 1, 1, 2))
-    acc = arr.zeros((n_inst, n_max, n_points, 2) if keep else (1, 1, 1, 2))
-    peak = arr.zeros((n_inst, n_points, 2, 2))
-    K.deck_points(d_nsteps, q, qdd, arr.put(bridge.point_shapes if bridge.n_modes else np.zeros((n_points, 2, 1))), disp, acc, peak, keep)
     summ = arr.zeros((n_inst, 6))
     d_span = arr.put(train.semi_span)
     K.wheel_summary(d_nsteps, force, flange_hist, arr.put(train.static_wheel), d_span, summ, nc, has_flange)
     s = arr.get(summ).astype(float)
     lateral = nc == 4
     out = BatchResult(
-        n_steps=n_steps, time_step=dt, iterations=iterations, residual=residual,
+        n_steps=n_steps, time_step=dt, iterations=iterations, residual=residual.max(axis=1),
+        converged=converged, residual_parts=residual,
         wheel_force_max=s[:, 0], wheel_force_min=s[:, 1], unloading_max=s[:, 2],
         lateral_force_max=s[:, 3] if lateral else None, derailment_max=s[:, 4] if lateral else None,
         wheelset_lateral_max=s[:, 5] if lateral else None,

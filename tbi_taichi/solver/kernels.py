@@ -10,13 +10,17 @@ Passes of one iteration:
   corresponding assumption) and steps the car with Newmark's average acceleration, storing
   the history of its loads on the rails. Small cars (the vertical models) keep their state and
   operators in fixed-size register matrices, their sizes the padded DOF counts of the train;
-  the 23-DOF 3D car is too big for registers and steps on its stacked state in memory with
-  the stacked operators of :func:`.packing.stacked_operators`;
+  the 23-DOF 3D car keeps its stacked state in the thread's own local array and steps it with
+  the row-compressed stacked operators (:func:`.packing.stacked_operators`,
+  :func:`.packing.sparse_rows`): more than half of W and nine tenths of Z are structural zeros;
 - ``modal_load``: one thread per (instance, time step) maps the rail loads onto the modes
   active under each wheelset (virtual work: the transpose of the rail interpolation);
 - ``modal_integrate``: one thread per (instance, mode) steps the modal SDOF with the exact
   recurrence for piecewise-linear load;
-- ``force_residual``: one thread per instance: relative change of the rail-load history.
+- ``force_change`` and ``deck_change``: what the last iteration changed, per (instance,
+  block of steps) and per (instance, output point, direction) (:mod:`.convergence`);
+- ``impedance_update`` (or ``relaxed_update``, the paper's): the next bridge input, one
+  thread per (instance, mode); ``rail_impedance`` once a batch.
 
 Rail inputs a wheelset (``NC``): 1 in the vertical models (z), 4 in 3D (z, roll, y, yaw; see
 :mod:`tbi_taichi.vehicle.model`), read from the rail table's components (z, y, rx): roll is
@@ -88,8 +92,8 @@ def vehicle_pass(
 
     In registers (``in_registers``) the padded sizes (free DOFs, rail inputs) are compile-time
     constants, so that a car's state and operators live in registers; one compile per vehicle
-    model. Otherwise the stacked state lives in ``work`` (n_inst, n_cars, 3 nf + 3 nu + nf).
-    With ``has_flange`` (3D cars only) the memory kernel adds the explicit flange forces
+    model. Otherwise the stacked state lives in each thread's local array (``work`` is not read:
+    the numpy twin's signature keeps it). With ``has_flange`` (3D cars only) the kernel adds the explicit flange forces
     (:class:`tbi_taichi.vehicle.model.FlangeContact`; per car type ``flange_par`` = k_f, δ, r0
     and ``flange_dof`` the y DOF of each wheelset) and writes them to ``flange_hist``
     (n_inst, n_max, n_wheelsets); without, it compiles to the linear kernel.
@@ -106,14 +110,15 @@ def vehicle_pass(
             int(mats["A"].shape[1]), int(mats["Kp"].shape[2]),
         )
     else:
-        _vehicle_pass_memory(
+        _vehicle_pass_local(
             active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
             seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
             car_op, car_wheel0, wheel_offset, nwheel,
-            mats["W"], mats["Z"], mats["Y"], mats["static_load"], mats["body_acc"], mats["roll_scale"],
-            x_front0, dt, force, body_hist_slot, body_hist, body_max, work,
+            mats["W_ptr"], mats["W_col"], mats["W_val"], mats["Z_ptr"], mats["Z_col"], mats["Z_val"],
+            mats["body_acc_ptr"], mats["body_acc_col"], mats["body_acc_val"], mats["Y"], mats["static_load"],
+            mats["roll_scale"], x_front0, dt, force, body_hist_slot, body_hist, body_max,
             mats["A"], flange_par, flange_dof, flange_hist,
-            int(rail_inputs), int(max_wheels), bool(has_flange),
+            int(mats["W"].shape[1]), int(mats["Z"].shape[1]), int(rail_inputs), int(max_wheels), bool(has_flange),
         )
 
 
@@ -128,6 +133,55 @@ def _modal_rail(seg_coef: ti.template(), s, k, comp: ti.template(), xl):
     dphi = c1 + xl * (2.0 * c2 + 3.0 * xl * c3)
     ddphi = 2.0 * c2 + 6.0 * xl * c3
     return ti.Vector([phi, dphi, ddphi, 6.0 * c3])
+
+
+@ti.func
+def _rail_cubics(seg_mode: ti.template(), seg_coef: ti.template(), q: ti.template(), qd: ti.template(),
+                 qdd: ti.template(), i, n, s, NCOMP: ti.template()):
+    """The rail's cubic on segment s at step n, summed over its modes before it is evaluated:
+    ``S[3 comp + kind, j]`` = Σ_m c_{m,comp,j} (q, q', q'')_m. Summing the coefficients first
+    takes 3 · NCOMP · 4 multiply-adds a mode, against evaluating every mode's shape and its
+    derivatives at the wheel and then summing."""
+    S = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(3 * NCOMP)])
+    for k in range(seg_mode.shape[1]):
+        m = seg_mode[s, k]
+        if m >= 0:
+            qm = q[i, n, m]
+            qdm = qd[i, n, m]
+            qddm = qdd[i, n, m]
+            for comp in ti.static(range(NCOMP)):
+                for j in ti.static(range(4)):
+                    c = seg_coef[s, k, comp, j]
+                    S[3 * comp, j] += c * qm
+                    S[3 * comp + 1, j] += c * qdm
+                    S[3 * comp + 2, j] += c * qddm
+    return S
+
+
+@ti.func
+def _cubic(S: ti.template(), row: ti.template(), xl):
+    """Value and first three x-derivatives at xl of the cubic in row ``row`` of S."""
+    c0 = S[row, 0]
+    c1 = S[row, 1]
+    c2 = S[row, 2]
+    c3 = S[row, 3]
+    return ti.Vector([c0 + xl * (c1 + xl * (c2 + xl * c3)), c1 + xl * (2.0 * c2 + 3.0 * xl * c3),
+                      2.0 * c2 + 6.0 * xl * c3, 6.0 * c3])
+
+
+@ti.func
+def _moving_rail(S: ti.template(), comp: ti.template(), order: ti.template(), xl, V):
+    """(u, u', u'') of one rail channel from the summed cubic of component comp, whose shape is
+    the component's x-derivative of ``order`` (0; 1 for yaw, the slope of y): the chain rule
+    of the corresponding assumption, d/dt = ∂/∂t + V ∂/∂x."""
+    a = _cubic(S, 3 * comp, xl)  # of q
+    b = _cubic(S, 3 * comp + 1, xl)  # of q'
+    c = _cubic(S, 3 * comp + 2, xl)  # of q''
+    return ti.Vector([
+        a[order],
+        b[order] + V * a[order + 1],
+        c[order] + 2.0 * V * b[order + 1] + V * V * a[order + 2],
+    ])
 
 
 @ti.func
@@ -150,145 +204,18 @@ def _rail_3d(
         R[1, d] *= roll_scale  # cross-level → roll of the wheelset
     if s >= 0:
         xl = x - seg_x0[s]
-        for k in range(seg_mode.shape[1]):
-            m = seg_mode[s, k]
-            if m >= 0:
-                qm = q[i, n, m]
-                qdm = qd[i, n, m]
-                qddm = qdd[i, n, m]
-                sz = _modal_rail(seg_coef, s, k, 0, xl)
-                sy = _modal_rail(seg_coef, s, k, 1, xl)
-                sr = _modal_rail(seg_coef, s, k, 2, xl)
-                # (φ, φ', φ'') of each channel: z, roll (deck rx), y, yaw (slope of y)
-                shapes = ti.Matrix([
-                    [sz[0], sz[1], sz[2]], [sr[0], sr[1], sr[2]], [sy[0], sy[1], sy[2]], [sy[1], sy[2], sy[3]],
-                ])
-                for ch in ti.static(range(4)):
-                    R[ch, 0] += shapes[ch, 0] * qm
-                    R[ch, 1] += shapes[ch, 0] * qdm + V * shapes[ch, 1] * qm
-                    R[ch, 2] += shapes[ch, 0] * qddm + 2.0 * V * shapes[ch, 1] * qdm + V * V * shapes[ch, 2] * qm
+        S = _rail_cubics(seg_mode, seg_coef, q, qd, qdd, i, n, s, 3)
+        # channel ← (table component, derivative order): z (0, 0), roll (rx: 2, 0), y (1, 0), yaw (1, 1)
+        rz = _moving_rail(S, 0, 0, xl, V)
+        rr = _moving_rail(S, 2, 0, xl, V)
+        ry = _moving_rail(S, 1, 0, xl, V)
+        rw = _moving_rail(S, 1, 1, xl, V)
+        for d in ti.static(range(3)):
+            R[0, d] += rz[d]
+            R[1, d] += rr[d]
+            R[2, d] += ry[d]
+            R[3, d] += rw[d]
     return R
-
-
-@ti.kernel
-def _vehicle_pass_memory(
-    active: nd, speed: nd, n_steps: nd, profile_of: nd, group_of: nd,
-    irr: nd, irr_x0: ti.f64, irr_dx: ti.f64,
-    seg_x0: nd, seg_x1: nd, seg_mode: nd, seg_coef: nd,
-    q: nd, qd: nd, qdd: nd,
-    car_op: nd, car_wheel0: nd, wheel_offset: nd, nwheel: nd,
-    W: nd, Z: nd, Y: nd, static_load: nd, body_acc: nd, roll_scale: nd,
-    x_front0: ti.f64, dt: ti.f64,
-    force: nd, body_hist_slot: nd, body_hist: nd, body_max: nd, work: nd,
-    A: nd, flange_par: nd, flange_dof: nd, flange_hist: nd,
-    NC: ti.template(), NW: ti.template(), FL: ti.template(),
-):
-    """The vehicle pass on the stacked state s = [x, x', x'', u, u', u''] (+ x_{n+1}) in ``work``.
-
-    Flange forces (``FL``): from the Newmark predictor of d = y − u_y out of the state and rail
-    input of step n−1, still in ``work`` when step n begins (zero at n = 0), added to step n
-    through the columns of A = (K + 2/dt C + 4/dt² M)⁻¹ at the wheelsets' y DOF."""
-    n_inst = active.shape[0]
-    n_cars = car_op.shape[1]
-    nf = W.shape[1]
-    nu = Z.shape[1]
-    ns = W.shape[2]
-    a0 = 4.0 / (dt * dt)
-    a2 = 4.0 / dt
-    for i, c in ti.ndrange(n_inst, n_cars):
-        if active[i] != 0:
-            t = car_op[group_of[i], c]
-            nw = nwheel[t]
-            V = speed[i]
-            p = profile_of[i]
-            hs = body_hist_slot[c]
-            w0 = car_wheel0[c]
-            rs = roll_scale[t]
-            for k in range(ns + nf):
-                work[i, c, k] = 0.0
-            peak = ti.Vector([0.0 for _ in range(6)])
-            seg_of = ti.Vector([0 for _ in range(NW)], dt=ti.i32)
-            for n in range(n_steps[i]):
-                fl = ti.Vector([0.0 for _ in range(NW)])
-                if ti.static(FL):
-                    kf = flange_par[t, 0]
-                    if kf > 0.0:
-                        gap = flange_par[t, 1]
-                        for j in ti.static(range(NW)):
-                            if j < nw:
-                                yd = flange_dof[t, j]
-                                ur = 3 * nf + j * 4 + 2
-                                d = (work[i, c, yd] - work[i, c, ur]) + dt * (work[i, c, nf + yd] - work[i, c, ur + nu])
-                                d += 0.25 * dt * dt * (work[i, c, 2 * nf + yd] - work[i, c, ur + 2 * nu])
-                                if d > gap:
-                                    fl[j] = -kf * (d - gap)
-                                elif d < -gap:
-                                    fl[j] = -kf * (d + gap)
-                for j in ti.static(range(NW)):
-                    if j < nw:
-                        xw = x_front0 + V * n * dt - wheel_offset[w0 + j]
-                        sw = _segment_from(seg_x0, seg_x1, xw, seg_of[j])
-                        if sw >= 0:
-                            seg_of[j] = sw
-                        if ti.static(NC == 4):
-                            R = _rail_3d(irr, p, rs, irr_x0, irr_dx, seg_x0, seg_mode, seg_coef,
-                                         q, qd, qdd, i, n, xw, V, sw)
-                            for ch in ti.static(range(4)):
-                                for d in ti.static(range(3)):
-                                    work[i, c, 3 * nf + d * nu + j * 4 + ch] = R[ch, d]
-                        else:
-                            r = _rail_under_wheel(irr, p, irr_x0, irr_dx, seg_x0, seg_x1, seg_mode, seg_coef,
-                                                  q, qd, qdd, i, n, xw, V, sw)
-                            for d in ti.static(range(3)):
-                                work[i, c, 3 * nf + d * nu + j] = r[d]
-                if n == 0:
-                    # at rest (x = x' = 0): initial accelerations from the equations of motion
-                    for a in range(nf):
-                        acc = 0.0
-                        for k in range(3 * nu):
-                            acc += Y[t, a, k] * work[i, c, 3 * nf + k]
-                        work[i, c, 2 * nf + a] = acc
-                else:
-                    for a in range(nf):
-                        xn = 0.0
-                        for k in range(ns):
-                            xn += W[t, a, k] * work[i, c, k]
-                        if ti.static(FL):
-                            for j in ti.static(range(NW)):
-                                if j < nw:
-                                    xn += A[t, a, flange_dof[t, j]] * fl[j]
-                        work[i, c, ns + a] = xn
-                    for a in range(nf):
-                        xo = work[i, c, a]
-                        vo = work[i, c, nf + a]
-                        ao = work[i, c, 2 * nf + a]
-                        xn = work[i, c, ns + a]
-                        an = a0 * (xn - xo) - a2 * vo - ao
-                        work[i, c, a] = xn
-                        work[i, c, nf + a] = vo + 0.5 * dt * (ao + an)
-                        work[i, c, 2 * nf + a] = an
-                for r in range(nw * NC):
-                    f = static_load[t, r]
-                    for k in range(ns):
-                        f += Z[t, r, k] * work[i, c, k]
-                    force[i, n, w0 * NC + r] = f
-                if ti.static(FL):
-                    # the rails take -F laterally and its roll moment -r0 F at rail level
-                    r0 = flange_par[t, 2]
-                    for j in ti.static(range(NW)):
-                        if j < nw:
-                            force[i, n, (w0 + j) * NC + 1] += -r0 * fl[j]
-                            force[i, n, (w0 + j) * NC + 2] += -fl[j]
-                            flange_hist[i, n, w0 + j] = fl[j]
-                for k in ti.static(range(6)):
-                    b = 0.0
-                    for a in range(nf):
-                        b += body_acc[t, k, a] * work[i, c, 2 * nf + a]
-                    peak[k] = ti.max(peak[k], ti.abs(b))
-                    if hs >= 0:
-                        body_hist[i, hs, n, k] = b
-            for k in ti.static(range(6)):
-                body_max[i, c, k] = peak[k]
 
 
 @ti.func
@@ -300,24 +227,15 @@ def _rail_under_wheel(
     """u, u', u'' of the rail at x (in rail segment s, -1 off the bridge): irregularity plus
     bridge modes, with the chain-rule terms of the corresponding assumption
     (d/dt = ∂/∂t + V ∂/∂x)."""
-    kmax = seg_mode.shape[1]
     u = _profile(irr, p, 0, irr_x0, irr_dx, x, 0)
     ud = V * _profile(irr, p, 0, irr_x0, irr_dx, x, 1)
     udd = V * V * _profile(irr, p, 0, irr_x0, irr_dx, x, 2)
     if s >= 0:
-        xl = x - seg_x0[s]
-        for k in range(kmax):
-            m = seg_mode[s, k]
-            if m >= 0:
-                sz = _modal_rail(seg_coef, s, k, 0, xl)
-                phi = sz[0]
-                dphi = sz[1]
-                ddphi = sz[2]
-                qm = q[i, n, m]
-                qdm = qd[i, n, m]
-                u += phi * qm
-                ud += phi * qdm + V * dphi * qm
-                udd += phi * qdd[i, n, m] + 2.0 * V * dphi * qdm + V * V * ddphi * qm
+        S = _rail_cubics(seg_mode, seg_coef, q, qd, qdd, i, n, s, 1)
+        r = _moving_rail(S, 0, 0, x - seg_x0[s], V)
+        u += r[0]
+        ud += r[1]
+        udd += r[2]
     return ti.Vector([u, ud, udd])
 
 
@@ -484,24 +402,6 @@ def modal_integrate(
                 f0 = f1
 
 
-@ti.kernel
-def force_residual(active: nd, n_steps: nd, force: nd, force_prev: nd, relaxation: ti.f64, out: nd):
-    """out[i] = ‖F_k − F_{k−1}‖ / ‖F_k‖; then F_{k−1} ← F_{k−1} + ω (F_k − F_{k−1})."""
-    n_inst = active.shape[0]
-    n_wheels = force.shape[2]
-    for i in range(n_inst):
-        if active[i] != 0:
-            num = 0.0
-            den = 0.0
-            for n in range(n_steps[i]):
-                for w in range(n_wheels):
-                    d = force[i, n, w] - force_prev[i, n, w]
-                    num += d * d
-                    den += force[i, n, w] * force[i, n, w]
-                    force_prev[i, n, w] = force_prev[i, n, w] + relaxation * d
-            out[i] = ti.sqrt(num / ti.max(den, 1e-300))
-
-
 @ti.func
 def _wheel_pq(force: ti.template(), flange: ti.template(), i, n, w, semi_span: ti.template(), NC: ti.template(),
               FL: ti.template()):
@@ -530,10 +430,20 @@ def _wheel_pq(force: ti.template(), flange: ti.template(), i, n, w, semi_span: t
 def wheel_summary(n_steps: nd, force: nd, flange: nd, static_wheel: nd, semi_span: nd, out: nd, NC: ti.template(),
                   FL: ti.template()):
     """Per instance, over all wheels: max P, min P, max unloading rate (P̄ − P)/P̄, max |Q|,
-    max |Q|/P (inf where a wheel lifts, P ≤ 0, under a lateral force), max |H| of a wheelset."""
+    max |Q|/P (inf where a wheel lifts, P ≤ 0, under a lateral force), max |H| of a wheelset.
+
+    One thread per (instance, wheelset), neighbouring lanes reading neighbouring wheelsets of
+    one step, its extremes merged atomically."""
     n_inst = force.shape[0]
     n_wheels = static_wheel.shape[0]
     for i in range(n_inst):
+        out[i, 0] = -1e300
+        out[i, 1] = 1e300
+        out[i, 2] = -1e300
+        out[i, 3] = 0.0
+        out[i, 4] = 0.0
+        out[i, 5] = 0.0
+    for i, w in ti.ndrange(n_inst, n_wheels):
         pmax = -1e300
         pmin = 1e300
         umax = -1e300
@@ -541,26 +451,25 @@ def wheel_summary(n_steps: nd, force: nd, flange: nd, static_wheel: nd, semi_spa
         qp = 0.0
         hmax = 0.0
         for n in range(n_steps[i]):
-            for w in range(n_wheels):
-                f = _wheel_pq(force, flange, i, n, w, semi_span, NC, FL)
-                for side in ti.static(range(2)):
-                    P = f[side]
-                    Q = ti.abs(f[2 + side])
-                    pmax = ti.max(pmax, P)
-                    pmin = ti.min(pmin, P)
-                    umax = ti.max(umax, (static_wheel[w, side] - P) / static_wheel[w, side])
-                    qmax = ti.max(qmax, Q)
-                    if P > 0.0:
-                        qp = ti.max(qp, Q / P)
-                    elif Q > 0.0:
-                        qp = ti.math.inf
-                hmax = ti.max(hmax, ti.abs(f[2] + f[3]))
-        out[i, 0] = pmax
-        out[i, 1] = pmin
-        out[i, 2] = umax
-        out[i, 3] = qmax
-        out[i, 4] = qp
-        out[i, 5] = hmax
+            f = _wheel_pq(force, flange, i, n, w, semi_span, NC, FL)
+            for side in ti.static(range(2)):
+                P = f[side]
+                Q = ti.abs(f[2 + side])
+                pmax = ti.max(pmax, P)
+                pmin = ti.min(pmin, P)
+                umax = ti.max(umax, (static_wheel[w, side] - P) / static_wheel[w, side])
+                qmax = ti.max(qmax, Q)
+                if P > 0.0:
+                    qp = ti.max(qp, Q / P)
+                elif Q > 0.0:
+                    qp = ti.math.inf
+            hmax = ti.max(hmax, ti.abs(f[2] + f[3]))
+        ti.atomic_max(out[i, 0], pmax)
+        ti.atomic_min(out[i, 1], pmin)
+        ti.atomic_max(out[i, 2], umax)
+        ti.atomic_max(out[i, 3], qmax)
+        ti.atomic_max(out[i, 4], qp)
+        ti.atomic_max(out[i, 5], hmax)
 
 
 @ti.kernel
@@ -579,29 +488,301 @@ def wheel_history(n_steps: nd, force: nd, flange: nd, semi_span: nd, wheelsets: 
                     out[i, n, k, 1, side] = f[2 + side]
 
 
-@ti.kernel
-def deck_points(n_steps: nd, q: nd, qdd: nd, shapes: nd, disp: nd, acc: nd, peak: nd, keep: ti.i32):
-    """Deck displacement and acceleration at the output points; peaks of their absolute values.
+@ti.func
+def _sparse_dot(ptr: ti.template(), col: ti.template(), val: ti.template(), t, r, s: ti.template()):
+    """Row r of car type t's row-compressed operator (:func:`.packing.sparse_rows`) times the
+    local vector s."""
+    acc = 0.0
+    for k in range(ptr[t, r], ptr[t, r + 1]):
+        acc += val[t, k] * s[col[t, k]]
+    return acc
 
-    ``shapes[p, d, m]``: shape of mode m at point p in direction d (0 = z, 1 = y).
-    ``peak[i, p, d, 0..1]`` = max |disp|, max |acc|. Histories are written when ``keep`` != 0.
-    """
+
+@ti.kernel
+def _vehicle_pass_local(
+    active: nd, speed: nd, n_steps: nd, profile_of: nd, group_of: nd,
+    irr: nd, irr_x0: ti.f64, irr_dx: ti.f64,
+    seg_x0: nd, seg_x1: nd, seg_mode: nd, seg_coef: nd,
+    q: nd, qd: nd, qdd: nd,
+    car_op: nd, car_wheel0: nd, wheel_offset: nd, nwheel: nd,
+    W_ptr: nd, W_col: nd, W_val: nd, Z_ptr: nd, Z_col: nd, Z_val: nd,
+    B_ptr: nd, B_col: nd, B_val: nd, Y: nd, static_load: nd, roll_scale: nd,
+    x_front0: ti.f64, dt: ti.f64,
+    force: nd, body_hist_slot: nd, body_hist: nd, body_max: nd,
+    A: nd, flange_par: nd, flange_dof: nd, flange_hist: nd,
+    NF: ti.template(), NU: ti.template(), NC: ti.template(), NW: ti.template(), FL: ti.template(),
+):
+    """The vehicle pass on the stacked state s = [x, x', x'', u, u', u''] held by each thread
+    (registers or the thread's own stack; on a GPU its local memory, interleaved across lanes
+    by the compiler), with the row-compressed operators W, Z and the car-body rows, so that
+    the arithmetic skips the structural zeros.
+
+    Flange forces (``FL``): from the Newmark predictor of d = y − u_y out of the state and rail
+    input of step n−1, still in s when step n begins (zero at n = 0), added to step n through
+    the columns of A = (K + 2/dt C + 4/dt² M)⁻¹ at the wheelsets' y DOF."""
+    n_inst = active.shape[0]
+    n_cars = car_op.shape[1]
+    a0 = 4.0 / (dt * dt)
+    a2 = 4.0 / dt
+    for i, c in ti.ndrange(n_inst, n_cars):
+        if active[i] != 0:
+            t = car_op[group_of[i], c]
+            nw = nwheel[t]
+            V = speed[i]
+            p = profile_of[i]
+            hs = body_hist_slot[c]
+            w0 = car_wheel0[c]
+            rs = roll_scale[t]
+            s = ti.Vector([0.0 for _ in range(3 * NF + 3 * NU)])
+            xnew = ti.Vector([0.0 for _ in range(NF)])
+            peak = ti.Vector([0.0 for _ in range(6)])
+            seg_of = ti.Vector([0 for _ in range(NW)], dt=ti.i32)
+            for n in range(n_steps[i]):
+                fl = ti.Vector([0.0 for _ in range(NW)])
+                if ti.static(FL):
+                    kf = flange_par[t, 0]
+                    if kf > 0.0:
+                        gap = flange_par[t, 1]
+                        for j in ti.static(range(NW)):
+                            if j < nw:
+                                yd = flange_dof[t, j]
+                                ur = 3 * NF + j * 4 + 2
+                                d = (s[yd] - s[ur]) + dt * (s[NF + yd] - s[ur + NU])
+                                d += 0.25 * dt * dt * (s[2 * NF + yd] - s[ur + 2 * NU])
+                                if d > gap:
+                                    fl[j] = -kf * (d - gap)
+                                elif d < -gap:
+                                    fl[j] = -kf * (d + gap)
+                for j in ti.static(range(NW)):
+                    if j < nw:
+                        xw = x_front0 + V * n * dt - wheel_offset[w0 + j]
+                        sw = _segment_from(seg_x0, seg_x1, xw, seg_of[j])
+                        if sw >= 0:
+                            seg_of[j] = sw
+                        if ti.static(NC == 4):
+                            R = _rail_3d(irr, p, rs, irr_x0, irr_dx, seg_x0, seg_mode, seg_coef,
+                                         q, qd, qdd, i, n, xw, V, sw)
+                            for ch in ti.static(range(4)):
+                                for d in ti.static(range(3)):
+                                    s[3 * NF + d * NU + j * 4 + ch] = R[ch, d]
+                        else:
+                            r = _rail_under_wheel(irr, p, irr_x0, irr_dx, seg_x0, seg_x1, seg_mode, seg_coef,
+                                                  q, qd, qdd, i, n, xw, V, sw)
+                            for d in ti.static(range(3)):
+                                s[3 * NF + d * NU + j] = r[d]
+                if n == 0:
+                    # at rest (x = x' = 0): initial accelerations from the equations of motion
+                    for a in range(NF):
+                        acc = 0.0
+                        for k in range(3 * NU):
+                            acc += Y[t, a, k] * s[3 * NF + k]
+                        s[2 * NF + a] = acc
+                else:
+                    for a in range(NF):
+                        xn = _sparse_dot(W_ptr, W_col, W_val, t, a, s)
+                        if ti.static(FL):
+                            for j in ti.static(range(NW)):
+                                if j < nw:
+                                    xn += A[t, a, flange_dof[t, j]] * fl[j]
+                        xnew[a] = xn
+                    for a in ti.static(range(NF)):
+                        xo = s[a]
+                        vo = s[NF + a]
+                        ao = s[2 * NF + a]
+                        an = a0 * (xnew[a] - xo) - a2 * vo - ao
+                        s[a] = xnew[a]
+                        s[NF + a] = vo + 0.5 * dt * (ao + an)
+                        s[2 * NF + a] = an
+                for r in range(nw * NC):
+                    force[i, n, w0 * NC + r] = static_load[t, r] + _sparse_dot(Z_ptr, Z_col, Z_val, t, r, s)
+                if ti.static(FL):
+                    # the rails take -F laterally and its roll moment -r0 F at rail level
+                    r0 = flange_par[t, 2]
+                    for j in ti.static(range(NW)):
+                        if j < nw:
+                            force[i, n, (w0 + j) * NC + 1] += -r0 * fl[j]
+                            force[i, n, (w0 + j) * NC + 2] += -fl[j]
+                            flange_hist[i, n, w0 + j] = fl[j]
+                for k in ti.static(range(6)):
+                    # the car-body rows act on x'' (columns 2 nf … 3 nf − 1 of s)
+                    b = 0.0
+                    for kk in range(B_ptr[t, k], B_ptr[t, k + 1]):
+                        b += B_val[t, kk] * s[2 * NF + B_col[t, kk]]
+                    peak[k] = ti.max(peak[k], ti.abs(b))
+                    if hs >= 0:
+                        body_hist[i, hs, n, k] = b
+            for k in ti.static(range(6)):
+                body_max[i, c, k] = peak[k]
+
+
+@ti.kernel
+def force_change(active: nd, n_steps: nd, force: nd, force_prev: nd, static_load: nd, channel_group: nd,
+                 sums: nd, BLOCK: ti.template()):
+    """Per instance and channel group g (``channel_group[w]``: vertical forces, lateral forces,
+    moments), over the crossing: ``sums[i, g, 0]`` = Σ (F_k − F_{k−1})² and ``sums[i, g, 1]`` =
+    Σ (F_k − F̄)² (F̄ the channel's static load); then F_{k−1} ← F_k.
+
+    One thread per (instance, block of ``BLOCK`` steps), each reading whole rows of channels
+    (contiguous) and adding its partial sums atomically. The caller compares each group's
+    change with its own dynamic part: the static load, which dominates a norm over
+    everything, says nothing about whether the dynamic loads have settled."""
+    n_inst = active.shape[0]
+    n_max = force.shape[1]
+    n_ch = force.shape[2]
+    for i, g in ti.ndrange(n_inst, 3):
+        if active[i] != 0:
+            sums[i, g, 0] = 0.0
+            sums[i, g, 1] = 0.0
+    for i, nb in ti.ndrange(n_inst, (n_max + BLOCK - 1) // BLOCK):
+        if active[i] != 0:
+            part = ti.Matrix([[0.0, 0.0] for _ in range(3)])
+            for n in range(nb * BLOCK, ti.min((nb + 1) * BLOCK, n_steps[i])):
+                for w in range(n_ch):
+                    d = force[i, n, w] - force_prev[i, n, w]
+                    e = force[i, n, w] - static_load[w]
+                    g = channel_group[w]
+                    part[g, 0] += d * d
+                    part[g, 1] += e * e
+                    force_prev[i, n, w] = force[i, n, w]
+            for g in ti.static(range(3)):
+                ti.atomic_add(sums[i, g, 0], part[g, 0])
+                ti.atomic_add(sums[i, g, 1], part[g, 1])
+
+
+@ti.kernel
+def deck_change(active: nd, n_steps: nd, q: nd, qdd: nd, shapes: nd, disp: nd, acc: nd, change: nd, peak: nd):
+    """Deck displacement and acceleration at the output points from this iteration's modal
+    histories, against the previous iteration's still in ``disp``/``acc`` (overwritten):
+    ``change[i, p, d, 0|1]`` = max_n |Δu|, |Δa|; ``peak[i, p, d, 0|1]`` = max_n |u|, |a|.
+
+    One thread per (instance, point, direction); the modal sums are n_modes long, this pass a
+    few per cent of an iteration."""
     n_inst = q.shape[0]
     n_modes = q.shape[2]
     n_points = shapes.shape[0]
-    for i, p in ti.ndrange(n_inst, n_points):
-        for d in range(2):
-            peak[i, p, d, 0] = 0.0
-            peak[i, p, d, 1] = 0.0
-        for n in range(n_steps[i]):
-            for d in range(2):
+    for i, p, d in ti.ndrange(n_inst, n_points, 2):
+        if active[i] != 0:
+            cu = 0.0
+            ca = 0.0
+            pu = 0.0
+            pa = 0.0
+            for n in range(n_steps[i]):
                 u = 0.0
                 a = 0.0
                 for m in range(n_modes):
                     u += shapes[p, d, m] * q[i, n, m]
                     a += shapes[p, d, m] * qdd[i, n, m]
-                peak[i, p, d, 0] = ti.max(peak[i, p, d, 0], ti.abs(u))
-                peak[i, p, d, 1] = ti.max(peak[i, p, d, 1], ti.abs(a))
-                if keep != 0:
-                    disp[i, n, p, d] = u
-                    acc[i, n, p, d] = a
+                cu = ti.max(cu, ti.abs(u - disp[i, n, p, d]))
+                ca = ti.max(ca, ti.abs(a - acc[i, n, p, d]))
+                pu = ti.max(pu, ti.abs(u))
+                pa = ti.max(pa, ti.abs(a))
+                disp[i, n, p, d] = u
+                acc[i, n, p, d] = a
+            change[i, p, d, 0] = cu
+            change[i, p, d, 1] = ca
+            peak[i, p, d, 0] = pu
+            peak[i, p, d, 1] = pa
+
+
+@ti.kernel
+def rail_impedance(
+    active: nd, speed: nd, n_steps: nd, group_of: nd,
+    seg_x0: nd, seg_x1: nd, seg_mode: nd, seg_coef: nd,
+    wheel_offset: nd, x_front0: ti.f64, dt: ti.f64,
+    feedthrough: nd, impedance: nd, stride: ti.i32, NC: ti.template(),
+):
+    """The train's instantaneous feed-through onto each bridge mode, diagonal part:
+    ``impedance[i, j, m, 0|1|2]`` = Σ_w Σ_r E_{w,r} φ_{m,r}(x_w)² at step n = j · ``stride``,
+    with E the diagonal of the cars' Ek, Ec, Ea (``feedthrough[g, w, r, 0|1|2]`` at speed
+    group g): how much stiffness, damping and mass the wheelsets on the rails add to mode m
+    (:func:`impedance_update`, which holds each value over ``stride`` steps: an
+    approximation of the Jacobian only, it changes the path to the fixed point, not the
+    fixed point)."""
+    n_inst = active.shape[0]
+    n_coarse = impedance.shape[1]
+    n_modes = impedance.shape[2]
+    n_wheels = wheel_offset.shape[0]
+    kmax = seg_mode.shape[1]
+    for i, j in ti.ndrange(n_inst, n_coarse):
+        n = j * stride
+        if active[i] != 0 and n < n_steps[i]:
+            for m, e in ti.ndrange(n_modes, 3):
+                impedance[i, j, m, e] = 0.0
+            V = speed[i]
+            g = group_of[i]
+            for w in range(n_wheels):
+                x = x_front0 + V * n * dt - wheel_offset[w]
+                s = _segment(seg_x0, seg_x1, x)
+                if s >= 0:
+                    xl = x - seg_x0[s]
+                    for k in range(kmax):
+                        m = seg_mode[s, k]
+                        if m >= 0:
+                            sz = _modal_rail(seg_coef, s, k, 0, xl)
+                            for e in ti.static(range(3)):
+                                impedance[i, j, m, e] += feedthrough[g, w, 0, e] * sz[0] * sz[0]
+                            if ti.static(NC == 4):
+                                sy = _modal_rail(seg_coef, s, k, 1, xl)
+                                sr = _modal_rail(seg_coef, s, k, 2, xl)
+                                for e in ti.static(range(3)):
+                                    v = feedthrough[g, w, 1, e] * sr[0] * sr[0] + feedthrough[g, w, 2, e] * sy[0] * sy[0]
+                                    impedance[i, j, m, e] += v + feedthrough[g, w, 3, e] * sy[1] * sy[1]
+
+
+@ti.kernel
+def impedance_update(active: nd, n_steps: nd, rec: nd, two_zeta_omega: nd, omega2: nd, impedance: nd,
+                     stride: ti.i32, load: nd, load_new: nd):
+    """x ← x + δ for the bridge input x (``load``) from the modal loads g (``load_new``) that
+    the vehicle pass gave back, δ the Newton step of the fixed point x = g(x) with the Jacobian
+    approximated by the feed-through impedance (:func:`rail_impedance`):
+    δ_n − Δk_n q_n(δ) − Δc_n q'_n(δ) − Δm_n q''_n(δ) = g_n − x_n, q(δ) the response of the mode
+    to δ by the recurrence of :func:`modal_integrate` from rest, solved step by step (each
+    step is one scalar equation). The fixed point, so the converged result, is the plain
+    iteration's; the step only removes the part of the error the iteration would otherwise
+    carry from one pass to the next (at 2 % damping, 1–3 % of added mass and the creep damping
+    of the wheelsets, a contraction of about 0.4 a pass becomes about 0.13)."""
+    n_inst = active.shape[0]
+    n_modes = load.shape[2]
+    for i, m in ti.ndrange(n_inst, n_modes):
+        if active[i] != 0:
+            A = rec[m, 0]
+            B = rec[m, 1]
+            C = rec[m, 2]
+            D = rec[m, 3]
+            Ap = rec[m, 4]
+            Bp = rec[m, 5]
+            Cp = rec[m, 6]
+            Dp = rec[m, 7]
+            c2 = two_zeta_omega[m]
+            k2 = omega2[m]
+            r0 = load_new[i, 0, m] - load[i, 0, m]
+            d_prev = r0 / (1.0 - impedance[i, 0, m, 2])
+            load[i, 0, m] += d_prev
+            qm = 0.0
+            vm = 0.0
+            for n in range(1, n_steps[i]):
+                j = n // stride
+                dk = impedance[i, j, m, 0]
+                dc = impedance[i, j, m, 1]
+                dm = impedance[i, j, m, 2]
+                aq = A * qm + B * vm + C * d_prev
+                av = Ap * qm + Bp * vm + Cp * d_prev
+                coef = 1.0 - dk * D - dc * Dp - dm * (1.0 - c2 * Dp - k2 * D)
+                rhs = load_new[i, n, m] - load[i, n, m] + dk * aq + dc * av - dm * (c2 * av + k2 * aq)
+                d = rhs / coef
+                qm = aq + D * d
+                vm = av + Dp * d
+                d_prev = d
+                load[i, n, m] += d
+
+
+@ti.kernel
+def relaxed_update(active: nd, n_steps: nd, relaxation: ti.f64, load: nd, load_new: nd):
+    """x ← x + ω (g − x): the paper's inter-history update (ω = 1: x ← g)."""
+    n_inst = active.shape[0]
+    n_max = load.shape[1]
+    n_modes = load.shape[2]
+    for i, n in ti.ndrange(n_inst, n_max):
+        if active[i] != 0 and n < n_steps[i]:
+            for m in range(n_modes):
+                load[i, n, m] += relaxation * (load_new[i, n, m] - load[i, n, m])

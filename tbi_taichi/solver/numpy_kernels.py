@@ -204,14 +204,6 @@ def modal_integrate(active, n_steps, rec, two_zeta_omega, omega2, load, q, qd, q
         qm, vm, f0 = qn, vn, f1.copy()
 
 
-def force_residual(active, n_steps, force, force_prev, relaxation, out):
-    for i in np.flatnonzero(active):
-        n = n_steps[i]
-        d = force[i, :n] - force_prev[i, :n]
-        out[i] = np.sqrt((d**2).sum() / max((force[i, :n] ** 2).sum(), 1e-300))
-        force_prev[i, :n] += relaxation * d
-
-
 def wheel_summary(n_steps, force, flange, static_wheel, semi_span, out, rail_inputs, has_flange):
     for i in range(force.shape[0]):
         F = flange[i, : n_steps[i]] if has_flange else None
@@ -233,13 +225,79 @@ def wheel_history(n_steps, force, flange, semi_span, wheelsets, out, rail_inputs
         out[i, :n, :, 1] = Q[:, wheelsets]
 
 
-def deck_points(n_steps, q, qdd, shapes, disp, acc, peak, keep):
-    for i in range(q.shape[0]):
+# ---- convergence of the inter-history iteration (the twins of kernels.force_change and
+# kernels.deck_change): whole histories at once, a loop over instances only where their
+# lengths differ
+
+
+def force_change(active, n_steps, force, force_prev, static_load, channel_group, sums, block):
+    del block
+    for i in np.flatnonzero(active):
+        n = n_steps[i]
+        d = (force[i, :n] - force_prev[i, :n]) ** 2
+        e = (force[i, :n] - static_load[None, :]) ** 2
+        for g in range(3):
+            sel = channel_group == g
+            sums[i, g] = d[:, sel].sum(), e[:, sel].sum()
+        force_prev[i, :n] = force[i, :n]
+
+
+def deck_change(active, n_steps, q, qdd, shapes, disp, acc, change, peak):
+    for i in np.flatnonzero(active):
         n = n_steps[i]
         u = np.einsum("pdm,nm->npd", shapes, q[i, :n])
         a = np.einsum("pdm,nm->npd", shapes, qdd[i, :n])
-        peak[i, :, :, 0] = np.abs(u).max(axis=0)
-        peak[i, :, :, 1] = np.abs(a).max(axis=0)
-        if keep:
-            disp[i, :n] = u
-            acc[i, :n] = a
+        change[i, :, :, 0] = np.abs(u - disp[i, :n]).max(axis=0, initial=0.0)
+        change[i, :, :, 1] = np.abs(a - acc[i, :n]).max(axis=0, initial=0.0)
+        peak[i, :, :, 0] = np.abs(u).max(axis=0, initial=0.0)
+        peak[i, :, :, 1] = np.abs(a).max(axis=0, initial=0.0)
+        disp[i, :n] = u
+        acc[i, :n] = a
+
+
+def rail_impedance(active, speed, n_steps, group_of, seg_x0, seg_x1, seg_mode, seg_coef, wheel_offset, x_front0,
+                   dt, feedthrough, impedance, stride, rail_inputs):  # fmt: skip
+    inst = np.flatnonzero(active)
+    nc = int(rail_inputs)
+    impedance[inst] = 0.0
+    for j in range(impedance.shape[1]):
+        n = j * stride
+        live = inst[n < n_steps[inst]]
+        xw = x_front0 + speed[live][:, None] * n * dt - wheel_offset[None, :]
+        modes, shapes = _rail_bridge(seg_x0, seg_x1, seg_mode, seg_coef, xw)
+        phi = _channel_shapes(shapes, nc)[..., 0]  # (I, W, K, nc)
+        E = feedthrough[group_of[live]]  # (I, W, nc, 3)
+        contrib = np.einsum("iwkr,iwre->iwke", phi**2, E)
+        rows = np.repeat(np.arange(live.size), modes.shape[1] * modes.shape[2])
+        out = np.zeros((live.size, impedance.shape[2], 3))
+        np.add.at(out, (rows, modes.reshape(-1)), contrib.reshape(-1, 3))
+        impedance[live, j] = out
+
+
+def impedance_update(active, n_steps, rec, two_zeta_omega, omega2, impedance, stride, load, load_new):
+    inst = np.flatnonzero(active)
+    if inst.size == 0:
+        return
+    A, B, C, D, Ap, Bp, Cp, Dp = (rec[:, k] for k in range(8))
+    c2, k2 = two_zeta_omega, omega2
+    d_prev = (load_new[inst, 0] - load[inst, 0]) / (1.0 - impedance[inst, 0, :, 2])
+    load[inst, 0] += d_prev
+    qm = np.zeros_like(d_prev)
+    vm = np.zeros_like(d_prev)
+    n_end = n_steps[inst]
+    for n in range(1, int(n_end.max())):
+        live = n < n_end
+        dk, dc, dm = (impedance[inst, n // stride, :, e] for e in range(3))
+        aq = A * qm + B * vm + C * d_prev
+        av = Ap * qm + Bp * vm + Cp * d_prev
+        coef = 1.0 - dk * D - dc * Dp - dm * (1.0 - c2 * Dp - k2 * D)
+        rhs = load_new[inst, n] - load[inst, n] + dk * aq + dc * av - dm * (c2 * av + k2 * aq)
+        d = rhs / coef
+        qm, vm, d_prev = aq + D * d, av + Dp * d, d
+        load[inst[live], n] += d[live]
+
+
+def relaxed_update(active, n_steps, relaxation, load, load_new):
+    for i in np.flatnonzero(active):
+        n = n_steps[i]
+        load[i, :n] += relaxation * (load_new[i, :n] - load[i, :n])

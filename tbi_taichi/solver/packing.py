@@ -49,6 +49,29 @@ class PackedTrain:
     def n_cars(self) -> int:
         return int(self.car_op.shape[1])
 
+    def feedthrough(self) -> np.ndarray:
+        """(n_groups, n_wheels, rail_inputs, 3): the diagonals of Ek, Ec and Ea of every
+        wheelset's rail inputs at every speed group: the load a unit rail displacement,
+        velocity or acceleration puts straight back on the same input (the inter-history
+        iteration's impedance step, :func:`.kernels.impedance_update`)."""
+        nc = self.rail_inputs
+        out = np.zeros((self.car_op.shape[0], self.n_wheels, nc, 3))
+        for g in range(self.car_op.shape[0]):
+            for c in range(self.n_cars):
+                t = self.car_op[g, c]
+                k = self.nwheel[t] * nc
+                w0 = self.car_wheel0[c]
+                for e, name in enumerate(("Ek", "Ec", "Ea")):
+                    out[g, w0 : w0 + self.nwheel[t], :, e] = np.diagonal(self.mats[name][t])[:k].reshape(-1, nc)
+        if nc == 4:
+            # the creep damping of the lateral and yaw inputs is no feed-through at the bridge's
+            # frequencies: the wheelset's own lateral and yaw motion follows the rail through
+            # those very creep forces (c/(m ω) ≫ 1), so the bridge does not feel them as a
+            # damper; counted, they over-correct the lateral modes (case study: contraction
+            # 0.6 a pass instead of 0.2)
+            out[:, :, 2:, 1] = 0.0
+        return out
+
     @property
     def n_wheels(self) -> int:
         return int(self.wheel_offset.shape[0])
@@ -108,6 +131,31 @@ def stacked_operators(mats: dict, dt: float) -> dict:
     return dict(W=W, Z=Z, Y=Y)
 
 
+def sparse_rows(M: np.ndarray) -> dict:
+    """Row-compressed nonzeros of a stack of matrices (n_types, rows, cols), padded to the
+    largest count over the types: ``ptr`` (n_types, rows + 1), ``col`` and ``val``
+    (n_types, max nonzeros).
+
+    The 3D car's operators are mostly structural zeros (the vertical and lateral cars decouple
+    exactly, the car body reaches the rails through the bogies only, no term multiplies the
+    yaw input's rate): of the stacked W 1363 of 2691 entries are nonzero, of Z 132 of 1872.
+    Exact zeros only, so the sparse product is the dense one to round-off.
+    """
+    T, R, _ = M.shape
+    nz = M != 0.0
+    counts = nz.sum(axis=2)  # (T, R)
+    ptr = np.zeros((T, R + 1), dtype=np.int32)
+    ptr[:, 1:] = np.cumsum(counts, axis=1)
+    width = max(1, int(ptr[:, -1].max()))
+    col = np.zeros((T, width), dtype=np.int32)
+    val = np.zeros((T, width))
+    for t in range(T):
+        r, c = np.nonzero(nz[t])  # row-major order: rows ascending, columns ascending
+        col[t, : r.size] = c
+        val[t, : r.size] = M[t, r, c]
+    return dict(ptr=ptr, col=col, val=val)
+
+
 def _check_yaw_rates(car: LinearCar) -> None:
     """The rail's yaw input is the slope of the alignment: its rate is carried (the stored
     second derivative), its second rate is not (the third derivative is not stored), so no
@@ -162,6 +210,8 @@ def pack_train(trains: list[Train] | Train, dt: float) -> PackedTrain:
         mats["static_load"][t, :u] = car.static_load
         mats["body_acc"][t, :, :f] = car.body_rows
     mats.update(stacked_operators(mats, dt))
+    for name in ("W", "Z", "body_acc"):
+        mats.update({f"{name}_{k}": v for k, v in sparse_rows(mats[name]).items()})
     mats["roll_scale"] = np.array([0.5 / c.contact_semi_span if c.rail_inputs == 4 else 0.0 for c in reps])
     flange_par, flange_dof = _flange_arrays(reps, dt)
     wheel0 = np.cumsum([0] + [c.n_wheels for c in first.cars])[:-1]
