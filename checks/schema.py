@@ -9,6 +9,7 @@ the file and the key.
 
 from __future__ import annotations
 
+import functools
 import operator
 import tomllib
 from dataclasses import dataclass
@@ -443,16 +444,23 @@ def load_code_file(text: str, file: str) -> Code:
     return code
 
 
+@functools.lru_cache(maxsize=128)
+def _code_id(text: str, name: str) -> Any:
+    """The ``id`` of a code file's text (parsed once per distinct text: the files are read on
+    every call, so an edited file is seen, but an unchanged one is not parsed again)."""
+    try:
+        return tomllib.loads(text).get("id")
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"codes/{name}: not valid TOML: {err}") from None
+
+
 def _code_files() -> dict[str, Any]:
     """Code id → resource of its file, over every TOML file in ``tbi_taichi.codes``."""
     found: dict[str, Any] = {}
     for entry in resources.files("tbi_taichi.codes").iterdir():
         if not entry.name.endswith(".toml"):
             continue
-        try:
-            code_id = tomllib.loads(entry.read_text(encoding="utf-8")).get("id")
-        except tomllib.TOMLDecodeError as err:
-            raise ValueError(f"codes/{entry.name}: not valid TOML: {err}") from None
+        code_id = _code_id(entry.read_text(encoding="utf-8"), entry.name)
         if not isinstance(code_id, str):
             raise ValueError(f"codes/{entry.name}: id: missing (expected a text id such as 'EN14363')")
         if code_id in found:
@@ -478,7 +486,14 @@ def load_code(name: str) -> Code:
     if name not in files:
         raise ValueError(f"code {name!r} not found (available: {', '.join(sorted(files))})")
     entry = files[name]
-    return load_code_file(entry.read_text(encoding="utf-8"), f"codes/{entry.name}")
+    return _load_code_text(entry.read_text(encoding="utf-8"), f"codes/{entry.name}")
+
+
+@functools.lru_cache(maxsize=64)
+def _load_code_text(text: str, file: str) -> Code:
+    """:func:`load_code_file`, validated once per distinct text (a :class:`Code` is frozen; the
+    checks evaluate the same files once per speed and sample for the report's figures)."""
+    return load_code_file(text, file)
 
 
 def resolve_definition(code: Code, ref: str) -> tuple[dict[str, Any], str]:

@@ -27,6 +27,15 @@ class _DefaultToCheck(click.Group):
         return super().parse_args(ctx, args)
 
 
+def _exit(code: int) -> None:
+    """Leave with ``code``. The results (tens of thousands of objects) are frozen out of the
+    garbage collector first: its last sweep at shutdown took half a second, for nothing."""
+    import gc
+
+    gc.freeze()
+    sys.exit(code)
+
+
 def _fail_input(console: Console, message: str) -> None:
     console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     sys.exit(EXIT_INPUT)
@@ -229,7 +238,7 @@ def check_cmd(config: Path, report_dir: Path | None, codes: tuple[str, ...], as_
         out.print(f"results: {directory / 'results.nc'}")
     for line in unconverged_lines(ds):
         err.print(f"[yellow]warning:[/] {line}", highlight=False)
-    sys.exit(exit_code(verdicts))
+    _exit(exit_code(verdicts))
 
 
 @main.command("modes")
@@ -299,7 +308,7 @@ def report_cmd(results: Path, codes: tuple[str, ...]):
     verdicts = _verdicts(ds, list(codes) or saved_codes, inputs)
     for path in write_reports(ds, verdicts, results.parent, inputs=inputs):
         err.print(f"report: {path}", highlight=False)
-    sys.exit(exit_code(verdicts))
+    _exit(exit_code(verdicts))
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy import signal as sps
 
 __all__ = [
     "lowpass_sos",
@@ -38,6 +37,15 @@ __all__ = [
 # --------------------------------------------------------------------------- filters
 
 
+def _sps():
+    """``scipy.signal``, imported where a filter is first designed or applied: its import
+    (about 0.8 s, scipy.stats and scipy.interpolate with it) is paid only by a run or a command
+    that filters a signal."""
+    from scipy import signal
+
+    return signal
+
+
 def _check_rate(fs: float, *frequencies: float) -> None:
     if not fs > 0:
         raise ValueError(f"sampling rate must be positive, got {fs} Hz")
@@ -60,7 +68,7 @@ def lowpass_sos(cutoff_hz: float, fs: float, order: int) -> np.ndarray:
     S. Butterworth, "On the theory of filter amplifiers", Wireless Engineer 7 (1930) 536-541.
     """
     _check_rate(fs, cutoff_hz)
-    return sps.butter(order, cutoff_hz, btype="lowpass", fs=fs, output="sos")
+    return _sps().butter(order, cutoff_hz, btype="lowpass", fs=fs, output="sos")
 
 
 def bandpass_sos(low_hz: float, high_hz: float, fs: float, order: int) -> np.ndarray:
@@ -68,7 +76,7 @@ def bandpass_sos(low_hz: float, high_hz: float, fs: float, order: int) -> np.nda
     _check_rate(fs, low_hz, high_hz)
     if not low_hz < high_hz:
         raise ValueError(f"band-pass edges must rise, got {low_hz} Hz to {high_hz} Hz")
-    return sps.butter(order, [low_hz, high_hz], btype="bandpass", fs=fs, output="sos")
+    return _sps().butter(order, [low_hz, high_hz], btype="bandpass", fs=fs, output="sos")
 
 
 def butterworth_magnitude(
@@ -98,7 +106,7 @@ def butterworth_magnitude(
 
 def apply_sos(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Filter a signal causally (as a measuring chain does), starting from rest."""
-    return sps.sosfilt(sos, np.asarray(x, dtype=float))
+    return _sps().sosfilt(sos, np.asarray(x, dtype=float))
 
 
 def analog_magnitude(b: np.ndarray, a: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -158,6 +166,7 @@ def en12299_sos(params: Mapping[str, float], fs: float) -> np.ndarray:
     """
     _check_rate(fs, params["f2"])
     b, a = en12299_analog(params)
+    sps = _sps()
     bz, az = sps.bilinear(b, a, fs=fs)
     return sps.tf2sos(bz, az)
 

@@ -14,7 +14,6 @@ from typing import Any
 import xarray as xr
 
 from .context import ReportContext, build_report_context
-from .figures import render_png
 
 __all__ = ["build_report_context", "write_reports", "ReportContext", "FORMATS"]
 
@@ -41,7 +40,11 @@ def write_reports(
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     ctx = build_report_context(ds, verdicts, inputs=inputs)
-    pngs = {f.id: render_png(f) for f in ctx.figures}
+    # matplotlib is imported here, where a report is drawn, not with the package (the CLI
+    # reads FORMATS on every run)
+    from .figures import render_pngs
+
+    pngs = render_pngs(ctx.figures)
     written = []
     if "html" in formats:
         from .html import write_html

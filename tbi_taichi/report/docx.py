@@ -16,7 +16,6 @@ from docx.oxml.ns import qn
 from docx.shared import Mm, Pt, RGBColor
 
 from .context import ReportContext, format_number, verdict_groups
-from .figures import render_png
 
 __all__ = ["render_docx", "write_docx", "VERDICT_COLUMNS"]
 
@@ -58,23 +57,25 @@ def _repeat_header(row) -> None:
 
 
 def _table(doc, header: tuple[str, ...], rows: list[tuple[str, ...]], font_pt: float = 9):
+    # every run's size is set as the run is made (the same XML as setting it afterwards on
+    # every run of the table, without walking the table again)
+    size = Pt(font_pt)
     t = doc.add_table(rows=1, cols=len(header))
     t.style = "Table Grid"
     for cell, text in zip(t.rows[0].cells, header, strict=True):
         cell.text = ""
-        run = cell.paragraphs[0].add_run(text)
+        p = cell.paragraphs[0]
+        p.runs[0].font.size = size
+        run = p.add_run(text)
         run.bold = True
+        run.font.size = size
         _shade(cell, "F2F2F2")
     _repeat_header(t.rows[0])
     for values in rows:
         cells = t.add_row().cells
         for cell, text in zip(cells, values, strict=True):
             cell.text = text
-    for row in t.rows:
-        for cell in row.cells:
-            for p in cell.paragraphs:
-                for run in p.runs:
-                    run.font.size = Pt(font_pt)
+            cell.paragraphs[0].runs[0].font.size = size
     return t
 
 
@@ -91,16 +92,21 @@ def _portrait(doc) -> None:
 
 
 def _verdict_table(doc, ctx: ReportContext) -> None:
+    size = Pt(8)  # of every run, set as it is made (as in _table)
     t = doc.add_table(rows=1, cols=len(VERDICT_COLUMNS))
     t.style = "Table Grid"
     for cell, text in zip(t.rows[0].cells, VERDICT_COLUMNS, strict=True):
-        cell.paragraphs[0].add_run(text).bold = True
+        run = cell.paragraphs[0].add_run(text)
+        run.bold = True
+        run.font.size = size
         _shade(cell, "F2F2F2")
     _repeat_header(t.rows[0])
     for group, rows in verdict_groups(ctx):
         cells = t.add_row().cells
         merged = cells[0].merge(cells[-1])
-        merged.paragraphs[0].add_run(group).bold = True
+        run = merged.paragraphs[0].add_run(group)
+        run.bold = True
+        run.font.size = size
         _shade(merged, "FAFAFA")
         for r in rows:
             c = t.add_row().cells
@@ -108,9 +114,10 @@ def _verdict_table(doc, ctx: ReportContext) -> None:
                      format_number(r.value), format_number(r.limit), r.unit,
                      format_number(r.utilisation), r.governing,
                      "yes" if r.confirmed else "UNCONFIRMED", r.reason)
-            for cell, text in zip(c, texts, strict=True):
-                cell.paragraphs[0].add_run(text)
-            status_run = c[2].paragraphs[0].runs[0]
+            runs = [cell.paragraphs[0].add_run(text) for cell, text in zip(c, texts, strict=True)]
+            for run in runs:
+                run.font.size = size
+            status_run = runs[2]
             if r.status == "fail":
                 status_run.bold = True
                 status_run.font.color.rgb = FAIL
@@ -119,22 +126,21 @@ def _verdict_table(doc, ctx: ReportContext) -> None:
             elif r.status == "not computed":
                 status_run.font.color.rgb = WARN
             if not r.confirmed:
-                run = c[8].paragraphs[0].runs[0]
+                run = runs[8]
                 run.bold = True
                 run.font.color.rgb = WARN
                 _shade(c[8], "FDEBD9")
             for i in (3, 4, 6):
                 c[i].paragraphs[0].alignment = WD_ALIGN_PARAGRAPH.RIGHT
-    for row in t.rows:
-        for cell in row.cells:
-            for p in cell.paragraphs:
-                for run in p.runs:
-                    run.font.size = Pt(8)
 
 
 def render_docx(ctx: ReportContext, pngs: dict[str, bytes] | None = None) -> bytes:
     """The report as .docx bytes."""
-    pngs = pngs or {}
+    pngs = dict(pngs or {})
+    if any(f.id not in pngs for f in ctx.figures):
+        from .figures import render_png
+
+        pngs.update({f.id: render_png(f) for f in ctx.figures if f.id not in pngs})
     doc = _document()
     doc.core_properties.title = ctx.title
     doc.core_properties.subject = "Train–bridge dynamic interaction assessment"
@@ -164,7 +170,7 @@ def render_docx(ctx: ReportContext, pngs: dict[str, bytes] | None = None) -> byt
     doc.add_heading("2. Figures", level=1)
     width = doc.sections[-1].page_width - doc.sections[-1].left_margin - doc.sections[-1].right_margin
     for fig in ctx.figures:
-        doc.add_picture(io.BytesIO(pngs.get(fig.id) or render_png(fig)), width=width)
+        doc.add_picture(io.BytesIO(pngs[fig.id]), width=width)
         cap = doc.add_paragraph(style="Caption")
         if fig.unconfirmed:
             r = cap.add_run("UNCONFIRMED LIMIT — ")

@@ -12,7 +12,7 @@ limits as the verdict table, so that the figure's worst point is the table's val
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -65,19 +65,47 @@ def _keyed(verdicts: Sequence[Any]) -> dict[tuple[str, str], Any]:
 
 
 class _PartVerdicts:
-    """Verdicts of the same codes on parts of the results, evaluated once each."""
+    """Verdicts of the same codes on parts of the results, evaluated once each.
 
-    def __init__(self, ds: xr.Dataset, codes: list[str], inputs: dict[str, Any]):
+    ``keys``: the clauses the figures read (``None``: every clause); only those are evaluated on
+    a part, each as ``evaluate`` evaluates it (clauses are evaluated one by one, on nothing but
+    the results, the code file and the inputs). :meth:`prefetch` evaluates many parts at once,
+    half of them in a second process where a core is free.
+    """
+
+    def __init__(self, ds: xr.Dataset, codes: list[str], inputs: dict[str, Any],
+                 keys: Iterable[tuple[str, str]] | None = None):
         self.ds, self.codes, self.inputs = ds, codes, inputs
+        self.keys = None if keys is None else set(keys)
         self._cache: dict[tuple, dict] = {}
+
+    def _evaluate(self, key: tuple) -> dict[tuple[str, str], Any]:
+        from ..checks import evaluate, evaluate_code, load_code
+
+        part = self.ds.isel({d: [i] for d, i in key})
+        if self.keys is None:
+            return _keyed(evaluate(part, self.codes, inputs=self.inputs))
+        out: dict[tuple[str, str], Any] = {}
+        for name in self.codes:
+            code = load_code(name)
+            wanted = [((code.id, c.id or str(i)), c) for i, c in enumerate(code.checks)]
+            wanted = [(k, c) for k, c in wanted if k in self.keys]
+            if wanted:
+                sub = code.model_copy(update={"checks": [c for _, c in wanted]})
+                out.update(zip((k for k, _ in wanted), evaluate_code(part, sub, inputs=self.inputs), strict=True))
+        return out
+
+    def prefetch(self, indices: Sequence[dict[str, int]], *, parallel: bool | None = None) -> None:
+        from ._parallel import split_map
+
+        keys = [k for k in dict.fromkeys(tuple(sorted(i.items())) for i in indices) if k not in self._cache]
+        # a part takes some 50 ms: from 8 of them a second process gains more than it costs
+        self._cache.update(zip(keys, split_map(self._evaluate, keys, parallel=parallel, min_items=8), strict=True))
 
     def at(self, **index: int) -> dict[tuple[str, str], Any]:
         key = tuple(sorted(index.items()))
         if key not in self._cache:
-            from ..checks import evaluate
-
-            part = self.ds.isel({d: [i] for d, i in index.items()})
-            self._cache[key] = _keyed(evaluate(part, self.codes, inputs=self.inputs))
+            self._cache[key] = self._evaluate(key)
         return self._cache[key]
 
 
@@ -120,6 +148,12 @@ def maxima_figure(v: Any, key: tuple[str, str], parts: _PartVerdicts, speeds: np
     )
 
 
+def _governing_speed_index(v: Any, ds: xr.Dataset) -> int:
+    """Index of the speed of a verdict's governing case (the first speed where it names none)."""
+    gs = _instance_coords(v.governing).get("speed")
+    return int(np.argmin(np.abs(ds["speed"].values - float(gs)))) if gs is not None else 0
+
+
 def exceedance_figure(v: Any, key: tuple[str, str], parts: _PartVerdicts, ds: xr.Dataset, number: int) -> Figure | None:
     """Empirical exceedance of the clause value over the samples at the governing speed.
 
@@ -127,8 +161,7 @@ def exceedance_figure(v: Any, key: tuple[str, str], parts: _PartVerdicts, ds: xr
     which never claims probability 0 or 1 from a finite set.
     """
     speeds = ds["speed"].values
-    gs = _instance_coords(v.governing).get("speed")
-    i_speed = int(np.argmin(np.abs(speeds - float(gs)))) if gs is not None else 0
+    i_speed = _governing_speed_index(v, ds)
     unit, f = _display(v.unit)
     values = []
     limit = None
@@ -233,10 +266,13 @@ def _history_series(label: str, t: np.ndarray, y: np.ndarray) -> Series:
 def build_figures(ds: xr.Dataset, verdicts: Sequence[Any], inputs: dict[str, Any]) -> tuple[tuple[Figure, ...], tuple[str, ...]]:
     """Every figure of the report, numbered in order, and notes on what could not be drawn."""
     codes = list(dict.fromkeys(v.code for v in verdicts))
-    parts = _PartVerdicts(ds, codes, inputs)
     figures: list[Figure] = []
     notes: list[str] = []
     valued = [(k, v) for k, v in _keyed(verdicts).items() if _has_value(v)]
+    # the figures read only the clauses with a value: only those are evaluated per speed
+    parts = _PartVerdicts(ds, codes, inputs, keys=[k for k, _ in valued])
+    if "speed" in ds.dims and valued:
+        parts.prefetch([{"speed": i} for i in range(ds.sizes["speed"])])
     if "speed" in ds.dims:
         for key, v in valued:
             fig = maxima_figure(v, key, parts, ds["speed"].values, len(figures) + 1)
@@ -249,6 +285,8 @@ def build_figures(ds: xr.Dataset, verdicts: Sequence[Any], inputs: dict[str, Any
     if "time" not in ds.coords:
         notes.append("The run kept no histories (outputs.histories = false): no time-history figures.")
     if ds.sizes.get("sample", 1) > 1:
+        parts.prefetch([{"speed": i, "sample": j} for i in dict.fromkeys(_governing_speed_index(v, ds) for _, v in valued)
+                        for j in range(ds.sizes["sample"])])
         for key, v in valued:
             fig = exceedance_figure(v, key, parts, ds, len(figures) + 1)
             if fig is not None:

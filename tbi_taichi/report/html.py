@@ -9,7 +9,6 @@ from pathlib import Path
 import jinja2
 
 from .context import ReportContext, format_number, verdict_groups
-from .figures import render_png
 
 __all__ = ["render_html", "write_html"]
 
@@ -24,8 +23,12 @@ def render_html(ctx: ReportContext, pngs: dict[str, bytes] | None = None) -> str
                              trim_blocks=True, lstrip_blocks=True)
     env.filters["num"] = format_number
     template = env.from_string(_template_text("report.html.j2"))
-    pngs = pngs or {}
-    figures = [(f, base64.b64encode(pngs.get(f.id) or render_png(f)).decode("ascii")) for f in ctx.figures]
+    pngs = dict(pngs or {})
+    if any(f.id not in pngs for f in ctx.figures):
+        from .figures import render_png
+
+        pngs.update({f.id: render_png(f) for f in ctx.figures if f.id not in pngs})
+    figures = [(f, base64.b64encode(pngs[f.id]).decode("ascii")) for f in ctx.figures]
     return template.render(ctx=ctx, css=_template_text("report.css"), figures=figures,
                            verdict_groups=verdict_groups(ctx))
 
