@@ -35,7 +35,7 @@ class BatchRequest:
     profile_of: np.ndarray  # (n_inst,) int
     time_step: float
     approach_length: float
-    tolerance: float = 1e-4
+    tolerance: float = 3e-3  # as [analysis] tolerance (solver/convergence.py)
     max_iterations: int = 30
     relaxation: float = 1.0
     acceleration: str = "impedance"  # the impedance step (kernels.impedance_update); "none": the paper's update
