@@ -63,9 +63,12 @@ def test_time_step_convergence_is_second_order(taichi_cpu):
     assert slope == pytest.approx(2.0, abs=0.25), (errors, slope)
 
 
-def test_numpy_backend_agrees_with_taichi(taichi_cpu):
+@pytest.mark.parametrize("acceleration", ["impedance", "none"])
+def test_numpy_backend_agrees_with_taichi(taichi_cpu, acceleration):
     profiles = _profiles(2)
     req = _request([70.0, 95.0], [0, 1], profiles, cars=1)
+    req.acceleration = acceleration
+    req.tolerance = 3e-3  # a few iterations: the two must take the same ones
     a = solve_batch(req, taichi_cpu)
     b = solve_batch(req, init("numpy"))
     for name in ("wheel_force_max", "unloading_max", "carbody_acc_max", "deck_peak", "deck_disp", "wheel_force", "carbody_acc"):
