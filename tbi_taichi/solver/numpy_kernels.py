@@ -1,14 +1,21 @@
 """The passes of :mod:`.kernels` vectorised in numpy (``backend = "numpy"``).
 
-Same arrays, same algorithm, without Taichi: the loop over time stays in Python and each step is
-vectorised over instances and cars (vehicle pass, in the stacked-state form of the memory
-kernel for every car size), over instances and wheels (modal load) or over instances and modes
-(modal integration).
+Same arrays, same recurrences to round-off, without Taichi. Given the whole input history of
+the inter-history iteration, a linear car is a linear time-invariant filter: the vehicle pass
+runs each car as a diagonal (modal) filter, its rail inputs built for every (instance, car)
+lane and a block of steps at once, matrix products into and out of the modal coordinates and
+their first-order recurrences along time; cars that cannot be filtered (flange contact
+reached, an ill-conditioned car type) keep the step-by-step form of the memory kernel,
+vectorised over instances and cars. The modal load is a gather and sum over blocks of steps,
+the modal integration one filter a mode along whole histories.
 """
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
+import scipy.linalg
 
 from ..contact import derailment_ratio, wheel_forces
 
@@ -57,19 +64,480 @@ def _channel_shapes(shapes, nc):
     return np.stack([z[..., :3], rx[..., :3], y[..., :3], y[..., 1:4]], axis=-2)
 
 
-def vehicle_pass(
-    active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
+# ---- the linear vehicle pass: each car a diagonal filter of its whole input history
+
+#: lanes (instance, car) x steps of one time block of the linear pass: its stacked matrix
+#: products stay BLAS-sized (a block of a car type's lanes times the block's steps rows)
+_BLOCK_LANE_STEPS = 1 << 15
+#: wheel positions of one rail-input sub-block: its temporaries stay in cache
+_RAIL_POSITIONS = 1 << 14
+#: a car type whose (balanced) eigenvector basis is worse conditioned than this would lose
+#: more than ~1e-10 of its response to round-off: it is stepped instead
+_MAX_EIGVEC_COND = 1e6
+#: eigenvalues below this are the Newmark step's exact zeros (see :func:`_car_filter`)
+_ZERO_EIGENVALUE = 1e-10
+#: the filters of the last few operator sets: every iteration of a solve passes the same ones
+_filters_cache: dict = {}
+
+
+def _rail_channels(mats, nc):
+    """(channel, derivative order) of the rail inputs some car type reads (a nonzero weight in
+    W, Z or Y), plus in 3D the lateral channel's three orders, which the flange predictor
+    reads: kept with or without flange contact, so that a clearance never reached gives the
+    linear result bit for bit."""
+    nf, nu = mats["W"].shape[1], mats["Z"].shape[1]
+    weight = (np.abs(mats["W"][:, :, 3 * nf :]).sum(axis=(0, 1)) + np.abs(mats["Z"][:, :, 3 * nf :]).sum(axis=(0, 1))
+              + np.abs(mats["Y"]).sum(axis=(0, 1)))  # fmt: skip
+    used = (weight.reshape(3, nu // nc, nc) != 0.0).any(axis=1)  # (d, ch)
+    if nc == 4:
+        used[:, 2] = True
+    return [(ch, d) for ch in range(nc) for d in range(3) if used[d, ch]]
+
+
+def _output_rows(Z, B, nf):
+    """The outputs of a car type on its state z = [x, x', x''] (3 nf) and on its rail inputs
+    [u, u', u''] (3 nu): the rail loads less the static ones, then the six car-body
+    accelerations."""
+    nu = Z.shape[0]
+    Cz = np.concatenate([Z[:, : 3 * nf], np.zeros((6, 3 * nf))])
+    Cz[nu:, 2 * nf :] = B
+    Dw = np.concatenate([Z[:, 3 * nf :], np.zeros((6, Z.shape[1] - 3 * nf))])
+    return Cz, Dw
+
+
+def _flange_rows(nf, nu, nc, y_dofs, dt):
+    """The flange predictor of each wheelset as an output, d = (y − u_y) + dt (y' − u_y')
+    + dt²/4 (y'' − u_y''): the displacement the next step's contact force is set from."""
+    C = np.zeros((len(y_dofs), 3 * nf))
+    D = np.zeros((len(y_dofs), 3 * nu))
+    for j, a in enumerate(y_dofs):
+        for o, w in enumerate((1.0, dt, 0.25 * dt * dt)):
+            C[j, o * nf + a] = w
+            D[j, o * nu + j * nc + 2] = -w
+    return C, D
+
+
+def _car_filter(W, Y, outputs, flange, cols, dt):
+    """A car type as a diagonal filter of its rail inputs (columns ``cols`` of [u, u', u'']),
+    or None where ill-conditioned.
+
+    The Newmark step on z = [x, x', x''] under the rail inputs w of the new step,
+    z_{n+1} = Φ z_n + Γ w_{n+1}, is diagonalised, Φ = V Λ V⁻¹ (after balancing, which takes out
+    the scales of x, x', x'' that differ by 1/dt²): every modal coordinate is then a first-order
+    recurrence. The basis is real: (Re v, Im v) of a complex pair λ = λr + iλi carries
+    coordinates (a, b) with a' = λr a + λi b, b' = −λi a + λr b, i.e. a + ib times conj(λ); a
+    real eigenvalue's coordinate is a complex one whose imaginary part stays zero. Newmark's
+    step has nf exact zero eigenvalues (the new accelerations follow from the new displacements
+    and velocities): those coordinates are the input itself and join the feedthrough.
+
+    Returns the recurrences' factors ``lam`` (r,), the maps of the inputs to the coordinates'
+    interleaved (re, im) floats (``project``; ``project0`` for the state at rest of step 0,
+    x''_0 = Y w_0) and of the coordinates and inputs to the outputs (``out``, ``feed``;
+    ``feed0`` at step 0); with ``flange`` (its rows on z and on the inputs) the flange
+    predictor's maps apart (``fl_*``), so that the other outputs are the linear car's bit for
+    bit.
+    """
+    nf = W.shape[0]
+    free = np.flatnonzero(np.any(W != 0.0, axis=1))  # a padded DOF has a zero row
+    m = free.size
+    a0, a2 = 4.0 / dt**2, 4.0 / dt
+    state = np.concatenate([free, nf + free, 2 * nf + free])
+    z0 = np.concatenate([np.zeros((2 * m, cols.size)), Y[free][:, cols]])
+    rows = [("", outputs[0][:, state], outputs[1][:, cols])]
+    if flange is not None:
+        rows.append(("fl_", flange[0][:, state], flange[1][:, cols]))
+    if m == 0:  # a car type without free DOFs: feedthrough only
+        none = np.zeros((cols.size, 0))
+        f = dict(lam=np.zeros(0, complex), project=none, project0=none)
+        for pre, C, D in rows:
+            f.update({pre + "out": np.zeros((0, C.shape[0])), pre + "feed": D.T, pre + "feed0": (C @ z0 + D).T})
+        return f
+    Wx, Wv, Wa = (W[np.ix_(free, k * nf + free)] for k in range(3))
+    Wu = W[free][:, 3 * nf + cols]
+    eye = np.eye(m)
+    Phi = np.block([
+        [Wx, Wv, Wa],
+        [0.5 * dt * a0 * (Wx - eye), eye + 0.5 * dt * (a0 * Wv - a2 * eye), 0.5 * dt * a0 * Wa],
+        [a0 * (Wx - eye), a0 * Wv - a2 * eye, a0 * Wa - eye],
+    ])  # fmt: skip
+    Gam = np.concatenate([Wu, 0.5 * dt * a0 * Wu, a0 * Wu])
+    Pb, T = scipy.linalg.matrix_balance(Phi, permute=False)
+    lam, Vc = np.linalg.eig(Pb)
+    zero = np.abs(lam) <= _ZERO_EIGENVALUE
+    pair = ~zero & (lam.imag > 0.0)
+    k = np.flatnonzero(~zero & (lam.imag >= 0.0))  # the stepped coordinates
+    # the zeros' eigenvectors (a cluster: possibly pairs of round-off size) span the rest
+    zr, zp = zero & (lam.imag == 0.0), zero & (lam.imag > 0.0)
+    Vb = np.concatenate([Vc[:, k].real, Vc[:, pair].imag, Vc[:, zr].real, Vc[:, zp].real, Vc[:, zp].imag], axis=1)
+    Vb_inv = np.linalg.inv(Vb)
+    if np.linalg.norm(Vb, 1) * np.linalg.norm(Vb_inv, 1) > _MAX_EIGVEC_COND:
+        return None
+    s = np.diag(T)
+    V, Vinv = s[:, None] * Vb, Vb_inv / s[None, :]
+    G, G0 = Vinv @ Gam, Vinv @ z0
+    nk, npair = k.size, int(pair.sum())
+    rest = slice(nk + npair, None)
+    im = np.full(nk, -1)
+    im[pair[k]] = nk + np.arange(npair)  # the basis row of each stepped coordinate's imaginary part
+
+    def slots(M):
+        """Rows (re, im) of every stepped coordinate, interleaved as a complex array's floats."""
+        out = np.zeros((2 * nk,) + M.shape[1:])
+        out[0::2] = M[:nk]
+        out[1::2][im >= 0] = M[im[im >= 0]]
+        return out
+
+    f = dict(lam=np.conj(lam[k]), project=slots(G).T, project0=slots(G0).T)
+    for pre, C, D in rows:
+        CV = C @ V
+        f.update({pre + "out": slots(CV.T), pre + "feed": (D + CV[:, rest] @ G[rest]).T,
+                  pre + "feed0": (C @ z0 + D).T})  # fmt: skip
+    return f
+
+
+def _car_filters(mats, dt, nc, flange_par, flange_dof, has_flange):
+    """The diagonal filters of every car type (:func:`_car_filter`), padded to one size: per
+    type ``lam`` (T, r), ``project`` (T, inputs, 2 r), ``out`` (T, 2 r, outputs), ...; ``ok``
+    (T,) False for a type too ill-conditioned to filter; ``chd`` the rail-input channels of
+    the input columns (wheelset-major)."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (mats["W"], mats["Z"], mats["Y"], mats["body_acc"], [dt, nc, has_flange]):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    if has_flange:
+        h.update(np.ascontiguousarray(flange_par, float).tobytes() + np.ascontiguousarray(flange_dof, float).tobytes())
+    key = h.digest()
+    if key in _filters_cache:
+        return _filters_cache[key]
+    W, Z, Y, B = (np.asarray(mats[k], dtype=float) for k in ("W", "Z", "Y", "body_acc"))
+    T, nf = W.shape[:2]
+    nu = Z.shape[1]
+    nw = nu // nc
+    chd = _rail_channels(mats, nc)
+    # the input columns (wheelset-major, as the rail inputs are built) in [u, u', u'']
+    cols = np.array([d * nu + j * nc + ch for j in range(nw) for ch, d in chd], dtype=np.int64)
+    per = []
+    for t in range(T):
+        fl = None
+        if has_flange and flange_par[t, 0] > 0.0:
+            fl = _flange_rows(nf, nu, nc, flange_dof[t, :nw], dt)
+        per.append(_car_filter(W[t], Y[t], _output_rows(Z[t], B[t], nf), fl, cols, dt))
+    r = max([p["lam"].size for p in per if p is not None], default=0)
+    n_out = nu + 6
+    shapes = dict(project=(cols.size, 2 * r), project0=(cols.size, 2 * r), out=(2 * r, n_out),
+                  feed=(cols.size, n_out), feed0=(cols.size, n_out))
+    if has_flange:
+        shapes.update(fl_out=(2 * r, nw), fl_feed=(cols.size, nw), fl_feed0=(cols.size, nw))
+    F = dict(ok=np.array([p is not None for p in per]), chd=chd, n_out=n_out, lam=np.zeros((T, r), complex))
+    F.update({k: np.zeros((T,) + s) for k, s in shapes.items()})
+    for t, p in enumerate(per):
+        if p is None:
+            continue
+        F["lam"][t, : p["lam"].size] = p["lam"]
+        for k in shapes:
+            if k in p:  # a type without flange contact has no predictor (zero)
+                F[k][t][tuple(slice(0, n) for n in p[k].shape)] = p[k]
+    if len(_filters_cache) >= 4:
+        _filters_cache.pop(next(iter(_filters_cache)))
+    _filters_cache[key] = F
+    return F
+
+
+def _lane_classes(inst, car_op, group_of, speed, roll_scale, F, nw, nc):
+    """The (instance, car) lanes of a linear pass in blocks of one car type and speed, whose
+    operators carry the irregularity's factors V^d (and the car's roll scale for the
+    cross-level) on their input rows; blocks of one size side by side, so that one stacked
+    matrix product serves every block of a size (``classes``: first lane, blocks, lanes a
+    block, the blocks' operators)."""
+    chd = F["chd"]
+    ncar = car_op.shape[1]
+    pos = np.repeat(np.arange(inst.size), ncar)
+    car = np.tile(np.arange(ncar), inst.size)
+    t = car_op[group_of[inst[pos]], car]
+    V = speed[inst[pos]]
+    _, block, size = np.unique(np.stack([t.astype(float), V], axis=1), axis=0, return_inverse=True,
+                               return_counts=True)  # fmt: skip
+    block = block.reshape(-1)
+    order = np.lexsort((V, t, size[block]))
+    pos, car, t, V, block = pos[order], car[order], t[order], V[order], block[order]
+    starts = np.flatnonzero(np.r_[True, block[1:] != block[:-1]])
+    sizes = np.diff(np.r_[starts, t.size])
+    d = np.array([o for _, o in chd], dtype=float)
+    roll = np.array([ch == 1 and nc == 4 for ch, _ in chd])
+    scale = V[starts][:, None] ** d[None, :]
+    scale = np.where(roll[None, :], scale * roll_scale[t[starts]][:, None], scale)  # (blocks, n_cd)
+    # a zero factor could not be taken back out of the bridge's part of the inputs: the
+    # factors then multiply the irregularity itself
+    fold = bool(np.all(scale > 0.0))
+    keys = [k for k in ("project", "project0", "feed", "feed0", "fl_feed", "fl_feed0") if k in F]
+    classes = []
+    for sz in np.unique(sizes):
+        b = np.flatnonzero(sizes == sz)
+        tb = t[starts[b]]
+        s = np.tile(scale[b] if fold else np.ones((b.size, len(chd))), (1, nw))[:, :, None]  # (blocks, inputs, 1)
+        ops = {k: s * F[k][tb] for k in keys}
+        ops.update({k: F[k][tb] for k in ("out", "fl_out") if k in F})
+        classes.append((int(starts[b[0]]), int(b.size), int(sz), ops))
+    return dict(pos=pos, car=car, t=t, V=V, unsort=np.argsort(order), classes=classes, fold=fold,
+                lane_scale=np.repeat(scale, sizes, axis=0))
+
+
+def _profile_table(irr, profiles, chd, k_lo, k_hi):
+    """The profile channels ``chd`` at grid points k_lo .. k_hi of each profile, one row a
+    point, so that a wheel's interpolation gathers two contiguous rows."""
+    ch = np.array([c for c, _ in chd], dtype=np.int64)
+    d = np.array([o for _, o in chd], dtype=np.int64)
+    T = np.moveaxis(irr[profiles[:, None], ch, d, k_lo : k_hi + 1], 1, 2)  # (profiles, points, n_cd)
+    return np.ascontiguousarray(T).reshape(T.shape[0] * T.shape[1], len(chd))
+
+
+def _irregularity(out, x, table, k_lo, n_rows, lane_row, irr_x0, irr_dx, nx, on_grid):
+    """The irregularity channels at wheel positions x (lanes, L, nw) into ``out`` (lanes, L, nw,
+    n_cd), interpolated linearly, before their factors V^d (and roll scale); zero off the
+    profile's grid (``on_grid``: no wheel leaves it)."""
+    f = (x - irr_x0) / irr_dx
+    kf = np.floor(f)
+    np.clip(kf, k_lo, k_lo + n_rows - 2, out=kf)
+    a = f - kf
+    k = kf.astype(np.int64)
+    k += lane_row
+    np.take(table, k, axis=0, mode="clip", out=out)
+    k += 1
+    hi = np.take(table, k, axis=0, mode="clip")
+    hi -= out
+    hi *= a[..., None]
+    out += hi
+    if not on_grid:
+        out[(f < 0.0) | (f > nx - 1)] = 0.0
+
+
+def _bridge(out, x, lane_pos, V, unscale, seg_x0, seg_x1, seg_mode, coef_t, H, nc, chd):
+    """Add the bridge modes to the rail inputs ``out`` (lanes, L, nw, n_cd) of the wheels on the
+    deck, u^(d) = Σ_e C(d, e) V^(d−e) Σ_k φ_k^(d−e)(x) q_k^(e) (d/dt = ∂/∂t + V ∂/∂x): the rail
+    cubics are contracted with the modal state first, then evaluated. ``H`` (the lanes'
+    instances, L, modes, 3): q, q', q'' of the sub-block; ``coef_t`` (segments, components x 4,
+    k); ``unscale`` (lanes, n_cd): the inverse of the irregularity's factors, which the
+    operators carry."""
+    on = np.flatnonzero((x >= seg_x0[0]) & (x <= seg_x1[-1]))
+    if on.size == 0:
+        return
+    xo = x.reshape(-1)[on]
+    s = np.searchsorted(seg_x0, xo, side="right") - 1
+    lane, step, wheel = np.unravel_index(on, x.shape)
+    xl = xo - seg_x0[s]
+    L, M = H.shape[1], H.shape[2]
+    # a padded mode slot has zero cubics: its (clipped) mode index reads a finite q, times zero
+    idx = ((lane_pos[lane] * L + step) * M)[:, None] + np.maximum(seg_mode[s], 0)
+    h = np.take(H.reshape(-1, 3), idx, axis=0)  # (P, k, 3)
+    A = np.matmul(np.take(coef_t, s, axis=0), h)  # (P, components x 4, 3)
+    n_comp = A.shape[1] // 4
+    c0, c1, c2, c3 = np.ascontiguousarray(A.reshape(-1, n_comp, 4, 3).transpose(2, 1, 3, 0))  # (comp, e, P)
+    # φ, φ', φ'' contracted with q, q', q'': a rail input reads the orders o + e ≤ 2 (the yaw,
+    # y's slope, its value only: packing rejects a car reading its rates' rate)
+    S = [
+        c0 + xl * (c1 + xl * (c2 + xl * c3)),
+        c1[:, :2] + xl * (2.0 * c2[:, :2] + 3.0 * xl * c3[:, :2]),
+        2.0 * c2[:, :1] + 6.0 * xl * c3[:, :1],
+    ]  # fmt: skip
+    Vp = V[lane]
+    # channels: z; or z, roll (deck rx), y, yaw (slope of y: y's shapes one order up)
+    comp = ((0, 0),) if nc == 1 else ((0, 0), (2, 0), (1, 0), (1, 1))
+    U = np.empty((len(chd), on.size))
+    for col, (ch, d) in enumerate(chd):
+        e, o = comp[ch]
+        if d == 0:
+            U[col] = S[o][e, 0]
+        elif d == 1:
+            U[col] = S[o][e, 1] + Vp * S[o + 1][e, 0]
+        else:
+            U[col] = S[o][e, 2] + 2.0 * Vp * S[o + 1][e, 1] + Vp * Vp * S[o + 2][e, 0]
+    U = U.T
+    if unscale is not None:
+        U *= unscale[lane]
+    out[lane, step, wheel] += U  # out may be a view of a longer block
+
+
+def _filter_block(R, classes, lam, carry, first, n_out, flange):
+    """Every lane's filter over one time block of rail inputs R (lanes, L, inputs): returns the
+    outputs (lanes, L, n_out) and, with ``flange``, the flange predictor (lanes, L, wheelsets).
+    ``carry`` (lanes, r): the last modal coordinates of the previous block (updated);
+    ``first``: the block starts at rest (step 0)."""
+    n_lanes, Lb, nin = R.shape
+    r2 = 2 * lam.shape[1]
+    g = np.empty((n_lanes, Lb, r2))
+    y = np.empty((n_lanes, Lb, n_out))
+    stack = [(slice(a, a + nb * sz), (nb, sz * Lb), ops) for a, nb, sz, ops in classes]
+    for lanes, shape, ops in stack:
+        Rc = R[lanes].reshape(shape + (nin,))
+        np.matmul(Rc, ops["feed"], out=y[lanes].reshape(shape + (n_out,)))
+        if r2:
+            np.matmul(Rc, ops["project"], out=g[lanes].reshape(shape + (r2,)))
+            if first:
+                # at rest: the initial state from the equations of motion
+                g[lanes, 0] = np.matmul(Rc[:, ::Lb], ops["project0"]).reshape(lanes.stop - lanes.start, r2)
+    if r2:
+        xi = g.view(complex)  # (lanes, L, r)
+        tmp = np.empty_like(carry)
+        if not first:
+            np.multiply(lam, carry, out=tmp)
+            xi[:, 0] += tmp
+        for n in range(1, Lb):
+            np.multiply(lam, xi[:, n - 1], out=tmp)
+            np.add(xi[:, n], tmp, out=xi[:, n])
+        carry[:] = xi[:, Lb - 1]
+    D = np.empty((n_lanes, Lb, classes[0][3]["fl_out"].shape[2])) if flange else None
+    for lanes, shape, ops in stack:
+        gc = g[lanes].reshape(shape + (r2,))
+        yc = y[lanes].reshape(shape + (n_out,))
+        yc += np.matmul(gc, ops["out"])
+        Rc = R[lanes].reshape(shape + (nin,))
+        if first:
+            y[lanes, 0] = np.matmul(Rc[:, ::Lb], ops["feed0"]).reshape(lanes.stop - lanes.start, n_out)
+        if flange:
+            d = D[lanes].reshape(shape + (-1,))
+            np.matmul(gc, ops["fl_out"], out=d)
+            d += np.matmul(Rc, ops["fl_feed"])
+            if first:
+                D[lanes, 0] = np.matmul(Rc[:, ::Lb], ops["fl_feed0"]).reshape(-1, D.shape[2])
+    return y, D
+
+
+class _Outputs:
+    """Where the linear pass's outputs go, block by block: the rail loads into the force
+    history, the car-body accelerations' peaks and kept histories and, with flange contact,
+    whether some wheelset reaches its clearance; only steps below each instance's n_steps."""
+
+    def __init__(self, inst, types, n_steps, car_wheel0, nwheel, static_load, nc, force, hist_slot, body_hist,
+                 flange_par):  # fmt: skip
+        ni, ncar = types.shape
+        nu = static_load.shape[1]
+        self.inst, self.force, self.body_hist, self.nu = inst, force, body_hist, nu
+        self.n_end = n_steps[inst]
+        self.P0 = static_load[types]  # (ni, ncar, nu)
+        nwh = nwheel[types[0]]  # a car's wheelsets do not depend on its speed group
+        self.valid = np.repeat(np.arange(nu // nc)[None, :] < nwh[:, None], nc, axis=1).reshape(-1)
+        self.cols = (car_wheel0[:, None] * nc + np.arange(nu)[None, :]).reshape(-1)[self.valid]
+        self.contiguous = bool(self.valid.all()) and np.array_equal(self.cols, np.arange(ncar * nu))
+        self.hist_car = np.flatnonzero(hist_slot >= 0)
+        self.hist_slot = hist_slot[self.hist_car]
+        self.body_max = np.zeros((ni, ncar, 6))
+        self.gap = None
+        if flange_par is not None:
+            self.gap = np.where(flange_par[types, 0] > 0.0, flange_par[types, 1], np.inf)[:, :, None, None]
+            self.reached = np.zeros(ni, bool)
+
+    def write(self, n0, y, D, unsort):
+        """The outputs y (lanes, L, n_out) and flange predictor D of the steps n0 .. n0 + L − 1;
+        ``unsort``: the lane of each (instance, car)."""
+        ni, ncar, nu = self.P0.shape
+        Lb = y.shape[1]
+        lane = unsort.reshape(ni, ncar)
+        steps = n0 + np.arange(Lb)
+        full = bool(np.all(self.n_end >= n0 + Lb))
+        live = (steps[None, :] < self.n_end[:, None])[:, :, None]  # (ni, L, 1)
+        # the lanes back to (instance, step, car) in one gather: a step's row of the force
+        # history is its cars' loads
+        N = y[lane[:, None, :], np.arange(Lb)[None, :, None], :nu]  # (ni, L, ncar, nu)
+        N += self.P0[:, None]
+        N = N.reshape(ni, Lb, ncar * nu)
+        if self.contiguous and full:
+            self.force[self.inst, n0 : n0 + Lb] = N
+        else:
+            idx = (self.inst[:, None, None], steps[None, :, None], self.cols[None, None, :])
+            N = N[:, :, self.valid]
+            self.force[idx] = N if full else np.where(live, N, self.force[idx])
+        body = y[lane, :, nu : nu + 6]  # (ni, ncar, L, 6)
+        peak = np.abs(body) if full else np.where(live[:, None], np.abs(body), 0.0)
+        np.maximum(self.body_max, peak.max(axis=2), out=self.body_max)
+        if self.hist_car.size:
+            idx = (self.inst[:, None], self.hist_slot[None, :], slice(n0, n0 + Lb))
+            kept = body[:, self.hist_car]
+            self.body_hist[idx] = kept if full else np.where(live[:, None], kept, self.body_hist[idx])
+        if D is not None:
+            # the predictor of step n sets the contact force of step n + 1 (none past n_steps)
+            D = D[lane]  # (ni, ncar, L, wheelsets)
+            pred = (steps[None, :] < (self.n_end - 1)[:, None])[:, None, :, None]
+            self.reached |= ((np.abs(D) > self.gap) & pred).any(axis=(1, 2, 3))
+
+    def engaged(self):
+        """The instances where some wheelset reaches its flange clearance."""
+        return self.inst[self.reached] if self.gap is not None else self.inst[:0]
+
+
+def _linear_pass(inst, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx, seg_x0, seg_x1, seg_mode, seg_coef,
+                 q, qd, qdd, car_op, car_wheel0, wheel_offset, nwheel, mats, nc, x_front0, dt, force, body_hist_slot,
+                 body_hist, body_max, F, flange_par):  # fmt: skip
+    """The vehicle pass of linear cars (instances ``inst``), each car a diagonal filter of its
+    whole input history (:func:`_car_filter`): the rail inputs of a time block for every lane
+    at once, one stacked matrix product into the modal coordinates, their first-order
+    recurrences along time, one product back to rail loads and car-body accelerations.
+
+    With flange contact (the filters carry its predictor) returns the instances where a
+    wheelset reaches its clearance: their linear result is not theirs."""
+    nu = mats["Z"].shape[1]
+    nw = nu // nc
+    chd = F["chd"]
+    ln = _lane_classes(inst, car_op, group_of, speed, mats["roll_scale"], F, nw, nc)
+    lane_pos, lane_car, t, V = ln["pos"], ln["car"], ln["t"], ln["V"]
+    n_lanes = t.size
+    unscale = 1.0 / ln["lane_scale"] if ln["fold"] else None
+    slots = np.arange(nw)
+    wmask = slots[None, :] < nwheel[t][:, None]  # padded wheelset slots read no rail
+    offs = wheel_offset[np.where(wmask, car_wheel0[lane_car][:, None] + slots, 0)]
+    lam = F["lam"][t]
+    n_out = F["n_out"]
+    n_end = n_steps[inst]
+    n_max = int(n_end.max())
+    L = int(max(16, min(n_max, _BLOCK_LANE_STEPS // n_lanes)))
+    Ls = int(max(1, min(L, _RAIL_POSITIONS // (n_lanes * nw))))
+    # the profiles the lanes read, over the stretch their wheels cross (a lane runs on past its
+    # instance's n_steps to the block's end: those steps read clipped rows of its own profile
+    # and are never written)
+    nx = irr.shape[3]
+    x_lo, x_hi = x_front0 - offs.max(), x_front0 + (speed[inst] * n_end).max() * dt
+    k_lo = int(np.clip(np.floor((x_lo - irr_x0) / irr_dx) - 1, 0, nx - 2))
+    k_hi = int(np.clip(np.floor((x_hi - irr_x0) / irr_dx) + 2, k_lo + 1, nx - 1))
+    on_grid = (x_lo - irr_x0) / irr_dx >= 0.0 and (x_hi - irr_x0) / irr_dx <= nx - 1
+    used, lane_prof = np.unique(profile_of[inst[lane_pos]], return_inverse=True)
+    table = _profile_table(irr, used, chd, k_lo, k_hi)
+    lane_row = (lane_prof * (k_hi - k_lo + 1) - k_lo)[:, None, None]
+    coef_t = np.ascontiguousarray(np.moveaxis(seg_coef, 1, -1)).reshape(seg_coef.shape[0], -1, seg_coef.shape[1])
+    out = _Outputs(inst, car_op[group_of[inst]], n_steps, car_wheel0, nwheel, mats["static_load"], nc, force,
+                   body_hist_slot, body_hist, flange_par if "fl_out" in F else None)
+    carry = np.zeros((n_lanes, lam.shape[1]), complex)
+    for n0 in range(0, n_max, L):
+        Lb = min(L, n_max - n0)
+        R = np.empty((n_lanes, Lb, nw, len(chd)))
+        for m0 in range(n0, n0 + Lb, Ls):
+            m1 = min(m0 + Ls, n0 + Lb)
+            n = np.arange(m0, m1, dtype=float)
+            # the kernels' floating-point order: a wheel exactly at the end of the deck must be
+            # on (or off) the bridge in both
+            x = (x_front0 + V[:, None] * n[None, :] * dt)[:, :, None] - offs[:, None, :]  # (lanes, Ls, nw)
+            Rs = R[:, m0 - n0 : m1 - n0]
+            _irregularity(Rs, x, table, k_lo, k_hi - k_lo + 1, lane_row, irr_x0, irr_dx, nx, on_grid)
+            if not ln["fold"]:
+                Rs *= ln["lane_scale"][:, None, None, :]
+            H = np.stack([h[inst, m0:m1] for h in (q, qd, qdd)], axis=-1)
+            _bridge(Rs, x, lane_pos, V, unscale, seg_x0, seg_x1, seg_mode, coef_t, H, nc, chd)
+        if not wmask.all():
+            R *= wmask[:, None, :, None]
+        y, D = _filter_block(R.reshape(n_lanes, Lb, nw * len(chd)), ln["classes"], lam, carry, n0 == 0, n_out,
+                             out.gap is not None)  # fmt: skip
+        out.write(n0, y, D, ln["unsort"])
+    body_max[inst] = out.body_max
+    return out.engaged()
+
+
+def _stepped_pass(
+    inst, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
-    car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
-    x_front0, dt, force, body_hist_slot, body_hist, body_max, work,
+    car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs,
+    x_front0, dt, force, body_hist_slot, body_hist, body_max,
     flange_par, flange_dof, flange_hist, has_flange,
 ):  # fmt: skip
-    """The stacked-state step of :func:`.kernels._vehicle_pass_memory` for every car at once
-    (the register form of the kernels is the same arithmetic regrouped), flange forces included."""
-    del in_registers, work, max_wheels
-    inst = np.flatnonzero(active)
-    if inst.size == 0:
-        return
+    """The stacked-state step of :func:`.kernels._vehicle_pass_memory` for every car of the
+    instances ``inst`` at once (the register form of the kernels is the same arithmetic
+    regrouped), flange forces included: the path of the cars that cannot be filtered."""
     nc = int(rail_inputs)
     a0, a2 = 4.0 / dt**2, 4.0 / dt
     t = car_op[group_of[inst]]  # (I, C)
@@ -158,50 +626,161 @@ def vehicle_pass(
     body_max[inst] = bmax
 
 
-def modal_load(active, speed, n_steps, seg_x0, seg_x1, seg_mode, seg_coef, wheel_offset, x_front0, dt, force, load,
-               rail_inputs):  # fmt: skip
+def vehicle_pass(
+    active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
+    seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
+    car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
+    x_front0, dt, force, body_hist_slot, body_hist, body_max, work,
+    flange_par, flange_dof, flange_hist, has_flange,
+):  # fmt: skip
+    """The vehicle pass of :mod:`.kernels` for every active instance, the same recurrences to
+    round-off.
+
+    Given the whole input history, a linear car is a linear time-invariant filter: it is run as
+    one (:func:`_linear_pass`). The step-by-step path (:func:`_stepped_pass`) takes the instances
+    with a car type too ill-conditioned to filter and, with flange contact, those where a
+    wheelset reaches its clearance: elsewhere the contact force is zero throughout and the
+    linear result is the exact one."""
+    del in_registers, work, max_wheels
     inst = np.flatnonzero(active)
     if inst.size == 0:
         return
     nc = int(rail_inputs)
-    n_modes = load.shape[2]
-    nw = wheel_offset.size
-    for n in range(int(n_steps[inst].max())):
-        live = inst[n < n_steps[inst]]
-        Vl = speed[live][:, None]
-        xw = x_front0 + Vl * n * dt - wheel_offset[None, :]
-        modes, shapes = _rail_bridge(seg_x0, seg_x1, seg_mode, seg_coef, xw)
-        phi = _channel_shapes(shapes, nc)[..., 0]  # (I, W, K, nc)
-        g = force[live, n, :].reshape(live.size, nw, nc)
-        contrib = np.einsum("iwkr,iwr->iwk", phi, g)
-        rows = np.repeat(np.arange(live.size), modes.shape[1] * modes.shape[2])
-        F = np.zeros((live.size, n_modes))
-        np.add.at(F, (rows, modes.reshape(-1)), contrib.reshape(-1))
-        load[live, n, :] = F
+    F = _car_filters(mats, dt, nc, flange_par, flange_dof, bool(has_flange))
+    ok = F["ok"][car_op[group_of[inst]]].all(axis=1)
+    stepped = inst[~ok]
+    if ok.any():
+        linear = inst[ok]
+        engaged = _linear_pass(
+            linear, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx, seg_x0, seg_x1, seg_mode, seg_coef,
+            q, qd, qdd, car_op, car_wheel0, wheel_offset, nwheel, mats, nc, x_front0, dt, force, body_hist_slot,
+            body_hist, body_max, F, flange_par,
+        )  # fmt: skip
+        if has_flange:
+            flange_hist[linear] = 0.0
+            stepped = np.union1d(stepped, engaged)
+    if stepped.size:
+        _stepped_pass(
+            stepped, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx, seg_x0, seg_x1, seg_mode, seg_coef,
+            q, qd, qdd, car_op, car_wheel0, wheel_offset, nwheel, mats, nc, x_front0, dt, force, body_hist_slot,
+            body_hist, body_max, flange_par, flange_dof, flange_hist, has_flange,
+        )  # fmt: skip
 
 
-def modal_integrate(active, n_steps, rec, two_zeta_omega, omega2, load, q, qd, qdd):
+#: instances x steps x wheels of one block of the modal load
+_LOAD_POSITIONS = 1 << 15
+
+
+def modal_load(active, speed, n_steps, seg_x0, seg_x1, seg_mode, seg_coef, wheel_offset, x_front0, dt, force, load,
+               rail_inputs):  # fmt: skip
+    """The generalised modal forces of :func:`.kernels.modal_load`, F[i, n, m] = Σ_w Σ_r
+    φ_{m,r}(x_w) N_{w,r} (virtual work), over blocks of steps: the wheels on the deck gathered,
+    their shapes times their rail loads summed into their modes."""
     inst = np.flatnonzero(active)
     if inst.size == 0:
         return
-    A, B, C, D, Ap, Bp, Cp, Dp = (rec[:, k] for k in range(8))
-    qm = np.zeros((inst.size, q.shape[2]))
-    vm = np.zeros_like(qm)
-    f0 = load[inst, 0, :].copy()
-    q[inst, 0, :] = 0.0
-    qd[inst, 0, :] = 0.0
-    qdd[inst, 0, :] = f0
+    nc = int(rail_inputs)
+    ni, n_modes, nw = inst.size, load.shape[2], wheel_offset.size
     n_end = n_steps[inst]
-    for n in range(1, int(n_end.max())):
-        live = n < n_end
-        f1 = load[inst, n, :]
-        qn = A * qm + B * vm + C * f0 + D * f1
-        vn = Ap * qm + Bp * vm + Cp * f0 + Dp * f1
-        li = inst[live]
-        q[li, n, :] = qn[live]
-        qd[li, n, :] = vn[live]
-        qdd[li, n, :] = (f1 - two_zeta_omega * vn - omega2 * qn)[live]
-        qm, vm, f0 = qn, vn, f1.copy()
+    n_max = int(n_end.max())
+    V = speed[inst]
+    L = int(max(1, min(n_max, _LOAD_POSITIONS // (ni * nw))))
+    for n0 in range(0, n_max, L):
+        Lb = min(L, n_max - n0)
+        n = np.arange(n0, n0 + Lb)
+        # the kernels' floating-point order (a wheel exactly at the end of the deck)
+        x = (x_front0 + V[:, None] * n[None, :].astype(float) * dt)[:, :, None] - wheel_offset[None, None, :]
+        live = n[None, :] < n_end[:, None]  # (ni, L)
+        on = np.flatnonzero((x >= seg_x0[0]) & (x <= seg_x1[-1]) & live[:, :, None])
+        F = np.zeros(ni * Lb * n_modes)
+        if on.size:
+            i, step, w = np.unravel_index(on, x.shape)
+            xo = x.reshape(-1)[on]
+            s = np.searchsorted(seg_x0, xo, side="right") - 1
+            xl = xo - seg_x0[s]
+            N = force[inst[i][:, None], (n0 + step)[:, None], w[:, None] * nc + np.arange(nc)]  # (P, nc)
+            # the loads on the cubics' coefficients, then one product with each mode's: a wheel's
+            # share Σ_r φ_r(x) N_r, z taking the vertical load; in 3D the deck's rx the roll
+            # moment, y the lateral load, and y's slope the yaw moment
+            powers = np.stack([np.ones_like(xl), xl, xl * xl, xl * xl * xl], axis=1)  # (P, 4)
+            on_comp = N[:, :1] if nc == 1 else N[:, [0, 2, 1]]  # (P, components): z; z, y, rx
+            wgt = on_comp[:, :, None] * powers[:, None, :]  # (P, components, 4)
+            if nc == 4:
+                wgt[:, 1, 1:] += N[:, 3:4] * np.stack([np.ones_like(xl), 2.0 * xl, 3.0 * xl * xl], axis=1)
+            c = np.take(seg_coef.reshape(seg_coef.shape[0], seg_coef.shape[1], -1), s, axis=0)  # (P, k, comp x 4)
+            f = np.matmul(c, wgt.reshape(on.size, -1, 1))[..., 0]  # (P, k)
+            modes = seg_mode[s]
+            use = modes >= 0
+            rows = ((i * Lb + step) * n_modes)[:, None] + modes
+            F += np.bincount(rows[use], weights=f[use], minlength=F.size)
+        F = F.reshape(ni, Lb, n_modes)
+        if live.all():
+            load[inst, n0 : n0 + Lb] = F
+        else:
+            load[inst, n0 : n0 + Lb] = np.where(live[:, :, None], F, load[inst, n0 : n0 + Lb])
+
+
+def _sdof_modal(rec, omega):
+    """Each mode's exact recurrence (:func:`.packing.sdof_recurrence`) on its complex modal
+    coordinate: z_n = Φ z_{n−1} + b1 F_n + b0 F_{n−1} on z = (ω q, q') (the scaling makes the
+    2 x 2 eigenvector basis well conditioned) is ζ_n = μ ζ_{n−1} + g1 F_n + g0 F_{n−1} with
+    (ω q, q') = 2 Re(v ζ). Returns μ, g1, g0, v (modes, 2); None for a mode whose step has
+    real eigenvalues (ω_d dt a multiple of π), which is then stepped."""
+    out = []
+    for m in range(rec.shape[0]):
+        A, B, C, D, Ap, Bp, Cp, Dp = rec[m]
+        w = omega[m]
+        Phi = np.array([[A, w * B], [Ap / w, Bp]])
+        lam, vec = np.linalg.eig(Phi)
+        if lam[0].imag == 0.0 or not np.isfinite(lam).all():
+            out.append(None)
+            continue
+        k = 0 if lam[0].imag > 0.0 else 1
+        inv = np.linalg.inv(vec)
+        g1, g0 = inv[k] @ np.array([w * D, Dp]), inv[k] @ np.array([w * C, Cp])
+        out.append((lam[k], g1, g0, vec[:, k]))
+    return out
+
+
+def modal_integrate(active, n_steps, rec, two_zeta_omega, omega2, load, q, qd, qdd):
+    """The exact piecewise-linear-load recurrence of :func:`.kernels.modal_integrate` along whole
+    histories: one first-order complex filter a mode (:func:`_sdof_modal`) over (instances,
+    time), the same recurrence to round-off."""
+    from scipy.signal import lfilter  # its import (~0.8 s) paid only where a history is filtered
+
+    inst = np.flatnonzero(active)
+    if inst.size == 0:
+        return
+    n_end = n_steps[inst]
+    n_max = int(n_end.max())
+    omega = np.sqrt(omega2)
+    f = load[inst, :n_max]  # (ni, n, modes)
+    qn, vn = np.zeros_like(f), np.zeros_like(f)
+    for m, form in enumerate(_sdof_modal(rec, omega)):
+        if form is None:
+            qn[:, :, m], vn[:, :, m] = _sdof_stepped(rec[m], f[:, :, m])
+            continue
+        mu, g1, g0, v = form
+        # at rest at step 0: the initial condition cancels the filter's first output
+        zeta = lfilter([g1, g0], [1.0, -mu], f[:, :, m], axis=1, zi=-g1 * f[:, :1, m])[0]
+        qn[:, :, m] = 2.0 * (v[0] * zeta).real / omega[m]
+        vn[:, :, m] = 2.0 * (v[1] * zeta).real
+    qn[:, 0], vn[:, 0] = 0.0, 0.0
+    an = f - two_zeta_omega * vn - omega2 * qn
+    live = (np.arange(n_max)[None, :] < n_end[:, None])[:, :, None]
+    for h, new in ((q, qn), (qd, vn), (qdd, an)):
+        # only up to each instance's n_steps
+        h[inst, :n_max] = new if live.all() else np.where(live, new, h[inst, :n_max])
+
+
+def _sdof_stepped(rec, f):
+    """One mode's recurrence stepped along time, vectorised over instances: f (instances, n)."""
+    A, B, C, D, Ap, Bp, Cp, Dp = rec
+    q, v = np.zeros_like(f), np.zeros_like(f)
+    for n in range(1, f.shape[1]):
+        q[:, n] = A * q[:, n - 1] + B * v[:, n - 1] + C * f[:, n - 1] + D * f[:, n]
+        v[:, n] = Ap * q[:, n - 1] + Bp * v[:, n - 1] + Cp * f[:, n - 1] + Dp * f[:, n]
+    return q, v
 
 
 def wheel_summary(n_steps, force, flange, static_wheel, semi_span, out, rail_inputs, has_flange):
@@ -232,14 +811,17 @@ def wheel_history(n_steps, force, flange, semi_span, wheelsets, out, rail_inputs
 
 def force_change(active, n_steps, force, force_prev, static_load, channel_group, sums, block):
     del block
-    for i in np.flatnonzero(active):
-        n = n_steps[i]
-        d = (force[i, :n] - force_prev[i, :n]) ** 2
-        e = (force[i, :n] - static_load[None, :]) ** 2
-        for g in range(3):
-            sel = channel_group == g
-            sums[i, g] = d[:, sel].sum(), e[:, sel].sum()
-        force_prev[i, :n] = force[i, :n]
+    inst = np.flatnonzero(active)
+    if inst.size == 0:
+        return
+    live = (np.arange(force.shape[1])[None, :] < n_steps[inst][:, None])[..., None]  # (I, N, 1)
+    F = force[inst]
+    d = ((F - force_prev[inst]) ** 2).sum(axis=1)  # (I, C): zero past n_steps in both
+    e = (np.where(live, F - static_load, 0.0) ** 2).sum(axis=1)
+    onehot = (channel_group[:, None] == np.arange(3)[None, :]).astype(float)  # (C, 3)
+    sums[inst, :, 0] = d @ onehot
+    sums[inst, :, 1] = e @ onehot
+    force_prev[inst] = F
 
 
 def deck_change(active, n_steps, q, qdd, shapes, disp, acc, change, peak):
