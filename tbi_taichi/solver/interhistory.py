@@ -3,12 +3,17 @@
 1. every car of every instance crosses the rigid bridge over its irregularity → wheel forces;
 2. the bridge modes are stepped under those force histories → deck motion under the wheels;
 3. the cars cross again on the moving deck → new forces;
-4. an instance has converged when ‖F_k − F_{k−1}‖ / ‖F_k‖ < tolerance (F: all wheelset forces
-   over the whole crossing); converged instances stop while the others go on.
+4. an instance has converged when the last iteration changed nothing the checks read by more
+   than the tolerance (:mod:`.convergence`: the dynamic rail loads by group, the deck
+   histories at the output points); converged instances stop while the others go on, and the
+   deck outputs are computed from each instance's final loads.
 
-The passes run as Taichi kernels (:mod:`.kernels`) or as their numpy twin
-(:mod:`.numpy_kernels`): the same arrays, the same algorithm.
-"""
+The bridge's input for step 2 of the next iteration is the last pass's modal loads (the
+paper's update, ``acceleration = "none"``) or those plus the impedance step
+(:func:`.kernels.impedance_update`), which reaches the same fixed point in fewer iterations.
+
+The passes run as Taichi kernels (:mod:`.kernels`) or in the numpy backend
+(:mod:`.numpy_kernels`): the same arrays, the same algorithm, results equal to round-off."""
 
 from __future__ import annotations
 
@@ -37,7 +42,7 @@ class BatchRequest:
     approach_length: float
     tolerance: float = 3e-3  # as [analysis] tolerance (solver/convergence.py)
     max_iterations: int = 30
-    relaxation: float = 1.0
+    relaxation: float = 1.0  # ω of the paper's update (acceleration "none")
     acceleration: str = "impedance"  # the impedance step (kernels.impedance_update); "none": the paper's update
     rail_index: int = 0
     history_cars: list[int] = field(default_factory=list)  # car indices from 0
@@ -147,6 +152,8 @@ def _speed_groups(train: Train, speeds: np.ndarray) -> tuple[list[Train], np.nda
 
 def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResult:
     """Run the inter-history iteration for every instance of the request (one chunk)."""
+    if req.acceleration not in ("impedance", "none"):
+        raise ValueError(f"acceleration must be 'impedance' or 'none', got {req.acceleration!r}")
     K = _kernels(backend)
     arr = _Arrays(backend)
     dt = float(req.time_step)
@@ -155,7 +162,9 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     train = pack_train(trains, dt)
     nc = train.rail_inputs
     bridge = pack_bridge(req.bridge, req.rail_index, nc)
-    profiles = pack_profiles(req.profiles, nc)
+    # only the samples this chunk reads (a Monte Carlo run has hundreds, a chunk a few)
+    used, profile_of = np.unique(np.asarray(req.profile_of), return_inverse=True)
+    profiles = pack_profiles([req.profiles[int(p)] for p in used], nc)
     n_inst = speeds.size
     crossings = [plan_crossing(v, dt, req.train.length_over_axles, req.bridge.x_extent, req.approach_length) for v in speeds]
     n_steps = np.array([c.n_steps for c in crossings], dtype=np.int32)
@@ -173,7 +182,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     active = arr.put(active_np, integer=True)
     d_speed = arr.put(speeds)
     d_nsteps = arr.put(n_steps, integer=True)
-    d_prof = arr.put(np.asarray(req.profile_of), integer=True)
+    d_prof = arr.put(profile_of.astype(np.int32), integer=True)
     d_group = arr.put(group_of, integer=True)
     d_irr = arr.put(profiles.irr)
     seg = dict(
