@@ -136,6 +136,21 @@ def _modal_rail(seg_coef: ti.template(), s, k, comp: ti.template(), xl):
 
 
 @ti.func
+def _channel_shapes(seg_coef: ti.template(), s, k, xl, NC: ti.template()):
+    """The shape of table column k of segment s at xl in each rail-input channel: z; in 3D
+    also roll (the deck's rx), y and yaw (the slope of y). The loads of the rail inputs do
+    virtual work through exactly these (the transpose of the rail interpolation)."""
+    out = ti.Vector([0.0, 0.0, 0.0, 0.0])
+    out[0] = _modal_rail(seg_coef, s, k, 0, xl)[0]
+    if ti.static(NC == 4):
+        sy = _modal_rail(seg_coef, s, k, 1, xl)
+        out[1] = _modal_rail(seg_coef, s, k, 2, xl)[0]
+        out[2] = sy[0]
+        out[3] = sy[1]
+    return out
+
+
+@ti.func
 def _rail_cubics(seg_mode: ti.template(), seg_coef: ti.template(), q: ti.template(), qd: ti.template(),
                  qdd: ti.template(), i, n, s, NCOMP: ti.template()):
     """The rail's cubic on segment s at step n, summed over its modes before it is evaluated:
@@ -360,13 +375,10 @@ def modal_load(
                     for k in range(kmax):
                         m = seg_mode[s, k]
                         if m >= 0:
-                            sz = _modal_rail(seg_coef, s, k, 0, xl)
-                            f = sz[0] * force[i, n, w * NC]
-                            if ti.static(NC == 4):
-                                sy = _modal_rail(seg_coef, s, k, 1, xl)
-                                sr = _modal_rail(seg_coef, s, k, 2, xl)
-                                f += sr[0] * force[i, n, w * 4 + 1] + sy[0] * force[i, n, w * 4 + 2]
-                                f += sy[1] * force[i, n, w * 4 + 3]
+                            phi = _channel_shapes(seg_coef, s, k, xl, NC)
+                            f = 0.0
+                            for r in ti.static(range(NC)):
+                                f += phi[r] * force[i, n, w * NC + r]
                             load[i, n, m] += f
 
 
@@ -718,15 +730,12 @@ def rail_impedance(
                     for k in range(kmax):
                         m = seg_mode[s, k]
                         if m >= 0:
-                            sz = _modal_rail(seg_coef, s, k, 0, xl)
+                            phi = _channel_shapes(seg_coef, s, k, xl, NC)
                             for e in ti.static(range(3)):
-                                impedance[i, j, m, e] += feedthrough[g, w, 0, e] * sz[0] * sz[0]
-                            if ti.static(NC == 4):
-                                sy = _modal_rail(seg_coef, s, k, 1, xl)
-                                sr = _modal_rail(seg_coef, s, k, 2, xl)
-                                for e in ti.static(range(3)):
-                                    v = feedthrough[g, w, 1, e] * sr[0] * sr[0] + feedthrough[g, w, 2, e] * sy[0] * sy[0]
-                                    impedance[i, j, m, e] += v + feedthrough[g, w, 3, e] * sy[1] * sy[1]
+                                v = 0.0
+                                for r in ti.static(range(NC)):
+                                    v += feedthrough[g, w, r, e] * phi[r] * phi[r]
+                                impedance[i, j, m, e] += v
 
 
 @ti.kernel
