@@ -22,7 +22,8 @@ count
 case-study
     End-to-end wall time of ``tbi-check`` on the bundled example at 41 speeds (200-400 km/h,
     step 5) with this tree; with ``--baseline-4`` also the 4-speed comparison against the
-    installed copy of commit e85b033 (``/work/baseline-venv``), run alternately A/B.
+    ``tbi-check`` of another install (``--baseline-cli``: e.g. commit e85b033 installed into
+    its own venv with ``pip install .`` from a worktree), run alternately A/B.
 
 ``--quick``: a smoke run (batches 1 4, 3 spans, few speeds). Not part of the test suite; the
 figures are of one run on one machine.
@@ -60,8 +61,7 @@ sys.path.insert(0, str(HERE))
 from throughput import bridge_config  # noqa: E402
 
 CURRENT_CLI = ROOT / ".venv" / "bin" / "tbi-check"
-BASELINE_CLI = Path("/work/baseline-venv/bin/tbi-check")
-BASELINE_COMMIT = "e85b033"
+BASELINE_COMMIT = "e85b033"  # what the baseline install is assumed to be (its config differences)
 MAXIMA = ("wheel_force_z_max", "wheel_unloading_rate_max", "derailment_coefficient_max", "wheelset_lateral_force_max",
           "carbody_acc_z_max", "carbody_acc_y_max", "deck_disp_z_max", "deck_disp_y_max", "deck_acc_z_max",
           "deck_acc_y_max")
@@ -699,7 +699,9 @@ def run_case_study(args) -> None:
           f"{'as in the example' if reports else '[] (--no-reports)'}; work folder {work}")
     trees = [("current", CURRENT_CLI, False)]
     if args.baseline_4:
-        trees.append((f"baseline {BASELINE_COMMIT}", BASELINE_CLI, True))
+        if args.baseline_cli is None:
+            raise SystemExit("--baseline-4 needs --baseline-cli PATH: the tbi-check of the baseline install")
+        trees.append((f"baseline {BASELINE_COMMIT}", Path(args.baseline_cli), True))
     for label, cli, _ in trees:
         print(f"  {label}: {cli} -> {which_package(cli, work)}")
     if args.baseline_4:
@@ -797,7 +799,9 @@ def main() -> None:
                         help="count: Taichi batch of speeds timed on the case study (default 16; --quick 1)")
     parser.add_argument("--bw-bytes", type=int, default=1 << 30, help="count: size of the copied array (default 1 GiB)")
     parser.add_argument("--baseline-4", action="store_true",
-                        help=f"case-study: also the 4-speed comparison against {BASELINE_COMMIT} ({BASELINE_CLI})")
+                        help=f"case-study: also the 4-speed comparison against {BASELINE_COMMIT} (--baseline-cli)")
+    parser.add_argument("--baseline-cli", default=None,
+                        help="the tbi-check of the baseline install (e.g. <venv of e85b033>/bin/tbi-check)")
     parser.add_argument("--skip-41", action="store_true", help="case-study: leave out the 41-speed run")
     parser.add_argument("--repeats", type=int, default=1, help="case-study: runs of each tree (A/B alternately)")
     parser.add_argument("--no-reports", action="store_true", help="case-study: outputs.reports = [] for every run")
