@@ -267,6 +267,7 @@ def solve(cfg, models: Models, backend: Backend | None, progress: Callable | Non
             n_wheels=models.train.n_wheelsets * models.train.rail_inputs, n_cars=len(cars) if keep else 0,
             n_points=len(bridge.points),
             keep_histories=keep, flange=any(c.flange is not None for c in models.train.cars), backend=backend,
+            n_wheelsets=len(wheelsets) if keep else 0,
         )]
     parts = []
     done = 0

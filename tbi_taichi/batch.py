@@ -60,6 +60,7 @@ def chunk_instances(
     n_points: int,
     keep_histories: bool,
     flange: bool = False,
+    n_wheelsets: int = 0,
     budget_bytes: int | None = None,
     max_chunk: int = 256,
     backend=None,
@@ -78,7 +79,7 @@ def chunk_instances(
         n = plan_crossing(inst.speed, time_step, train_length, bridge_extent, approach_length).n_steps
         trial_n = max(n_max, n)
         need = (len(current) + 1) * bytes_per_instance(trial_n, n_modes, n_wheels, n_cars, n_points, keep_histories,
-                                                          flange=flange)
+                                                          flange=flange, n_wheelsets=n_wheelsets)
         if current and (need > budget or len(current) >= max_chunk):
             chunks.append(current)
             current, trial_n = [], n

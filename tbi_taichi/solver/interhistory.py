@@ -130,14 +130,17 @@ def _kernels(backend: Backend):
 
 
 def bytes_per_instance(n_steps: int, n_modes: int, n_wheels: int, n_cars: int, n_points: int, keep: bool,
-                       flange: bool = False) -> int:
+                       flange: bool = False, n_wheelsets: int = 0) -> int:
     """Memory one instance needs in the batch arrays (8-byte floats): modal histories (q, q',
     q'', the bridge input and the newest modal loads, and the impedance step's feed-through,
     held over :data:`IMPEDANCE_STRIDE` steps), two rail-load histories (``n_wheels``: rail-load channels, n_wheelsets · rail_inputs), the
     deck histories at the output points (the convergence test compares them between
     iterations, kept or not), the flange-force history (``flange``; counted one a channel, an
-    overestimate: it is one a wheelset) and, kept, car-body histories (6 channels a kept car)."""
-    per_step = 5 * n_modes + 3 * n_modes / IMPEDANCE_STRIDE + 2 * n_wheels + 4 * n_points + (6 * n_cars if keep else 0)
+    overestimate: it is one a wheelset) and, kept, car-body histories (6 channels a kept car)
+    and wheel-force histories (P and Q of both wheels of ``n_wheelsets`` kept wheelsets). The
+    numpy backend's temporaries come on top."""
+    kept = 6 * n_cars + 4 * n_wheelsets if keep else 0
+    per_step = 5 * n_modes + 3 * n_modes / IMPEDANCE_STRIDE + 2 * n_wheels + 4 * n_points + kept
     per_step += n_wheels if flange else 0
     return int(8 * n_steps * per_step)
 
