@@ -66,7 +66,6 @@ def _pass_arrays(train, bridge, dt=DT, speeds_kmh=SPEEDS_KMH):
     ph = rng.uniform(0.0, 2 * np.pi, (n, 1, n_modes))
     slot = np.full(packed.n_cars, -1, dtype=np.int32)
     slot[[0, packed.n_cars - 1]] = [0, 1]
-    nf, nu = packed.mats["A"].shape[1], packed.mats["Kp"].shape[2]
     active = np.ones(n, dtype=np.int32)
     active[2] = 0
     return dict(
@@ -78,7 +77,7 @@ def _pass_arrays(train, bridge, dt=DT, speeds_kmh=SPEEDS_KMH):
         mats=packed.mats, rail_inputs=nc, max_wheels=int(packed.nwheel.max()), in_registers=packed.in_registers,
         x_front0=crossings[0].x_front0, dt=dt, force=np.full((n, n_max, packed.n_inputs), np.nan),
         body_hist_slot=slot, body_hist=np.full((n, 2, n_max, 6), np.nan), body_max=np.full((n, packed.n_cars, 6), np.nan),
-        work=np.zeros((n, packed.n_cars, 4 * nf + 3 * nu)), flange_par=np.zeros((1, 3)),
+        flange_par=np.zeros((1, 3)),
         flange_dof=np.zeros((1, 1), dtype=np.int32), flange_hist=np.zeros((1, 1, 1)), has_flange=False,
     )  # fmt: skip
 

@@ -81,20 +81,11 @@ design_speed_kmh = 300
 
 
 @pytest.fixture(scope="module")
-def case(tmp_path_factory, taichi_cpu):
+def case(small_report_run):
     """(Dataset, verdicts, inputs, context) of the small run, built once."""
-    from tbi_taichi.checks import evaluate
-
-    import tbi_taichi
-    from tbi_taichi.config import load_config
     from tbi_taichi.report import build_report_context
 
-    path = tmp_path_factory.mktemp("report") / "bridge.toml"
-    path.write_text(BRIDGE_TOML, encoding="utf-8")
-    cfg = load_config(path)
-    ds = tbi_taichi.run(cfg)
-    inputs = cfg.assessment.inputs()
-    verdicts = evaluate(ds, list(cfg.analysis.codes), inputs=inputs)
+    ds, verdicts, inputs = small_report_run
     return ds, verdicts, inputs, build_report_context(ds, verdicts, inputs=inputs)
 
 

@@ -14,19 +14,8 @@ from tbi_taichi.report import _parallel
 
 
 @pytest.fixture(scope="module")
-def case(tmp_path_factory, taichi_cpu):
-    from tbi_taichi.checks import evaluate
-    from test_report import BRIDGE_TOML
-
-    import tbi_taichi
-    from tbi_taichi.config import load_config
-
-    path = tmp_path_factory.mktemp("report-parts") / "bridge.toml"
-    path.write_text(BRIDGE_TOML, encoding="utf-8")
-    cfg = load_config(path)
-    ds = tbi_taichi.run(cfg)
-    inputs = cfg.assessment.inputs()
-    return ds, evaluate(ds, list(cfg.analysis.codes), inputs=inputs), inputs
+def case(small_report_run):
+    return small_report_run
 
 
 def test_only_the_figures_clauses_are_evaluated_per_part_and_they_are_the_same(case):

@@ -133,8 +133,8 @@ def bytes_per_instance(n_steps: int, n_modes: int, n_wheels: int, n_cars: int, n
                        flange: bool = False, n_wheelsets: int = 0) -> int:
     """Memory one instance needs in the batch arrays (8-byte floats): modal histories (q, q',
     q'', the bridge input and the newest modal loads, and the impedance step's feed-through,
-    held over :data:`IMPEDANCE_STRIDE` steps), two rail-load histories (``n_wheels``: rail-load channels, n_wheelsets · rail_inputs), the
-    deck histories at the output points (the convergence test compares them between
+    held over :data:`IMPEDANCE_STRIDE` steps), two rail-load histories (``n_wheels``: rail-load
+    channels, n_wheelsets · rail_inputs), the deck histories at the output points (the convergence test compares them between
     iterations, kept or not), the flange-force history (``flange``; counted one a channel, an
     overestimate: it is one a wheelset) and, kept, car-body histories (6 channels a kept car)
     and wheel-force histories (P and Q of both wheels of ``n_wheelsets`` kept wheelsets). The
@@ -202,7 +202,6 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_max if hist_cars.size else 1, 6))
     body_max = arr.zeros((n_inst, train.n_cars, 6))
     in_registers = train.in_registers
-    work = arr.zeros((1, 1, 1))  # the kernels keep each car's state in the thread
     # flange forces of every wheelset (3D cars with flange contact), read by the wheel summaries
     has_flange = train.flange
     flange_hist = arr.zeros((n_inst, n_max, train.n_wheels) if has_flange else (1, 1, 1))
@@ -238,7 +237,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             q, qd, qdd,
             car["car_op"], car["car_wheel0"], car["wheel_offset"], car["nwheel"],
             mats, nc, int(train.nwheel.max()), in_registers,
-            x_front0, dt, force, d_slot, body_hist, body_max, work,
+            x_front0, dt, force, d_slot, body_hist, body_max,
             flange_par, flange_dof, flange_hist, has_flange,
         )
 

@@ -85,16 +85,15 @@ def vehicle_pass(
     active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
     car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
-    x_front0, dt, force, body_hist_slot, body_hist, body_max, work,
+    x_front0, dt, force, body_hist_slot, body_hist, body_max,
     flange_par, flange_dof, flange_hist, has_flange,
 ):
     """Step every car of every active instance over its whole crossing.
 
     In registers (``in_registers``) the padded sizes (free DOFs, rail inputs) are compile-time
     constants, so that a car's state and operators live in registers; one compile per vehicle
-    model. Otherwise the stacked state lives in each thread's local array (``work`` is not read:
-    the numpy twin's signature keeps it). With ``has_flange`` (3D cars only) the kernel adds the explicit flange forces
-    (:class:`tbi_taichi.vehicle.model.FlangeContact`; per car type ``flange_par`` = k_f, δ, r0
+    model. Otherwise the stacked state lives in each thread's local array. With ``has_flange``
+    (3D cars only) the kernel adds the explicit flange forces (:class:`tbi_taichi.vehicle.model.FlangeContact`; per car type ``flange_par`` = k_f, δ, r0
     and ``flange_dof`` the y DOF of each wheelset) and writes them to ``flange_hist``
     (n_inst, n_max, n_wheelsets); without, it compiles to the linear kernel.
     """

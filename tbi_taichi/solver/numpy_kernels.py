@@ -630,7 +630,7 @@ def vehicle_pass(
     active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
     car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
-    x_front0, dt, force, body_hist_slot, body_hist, body_max, work,
+    x_front0, dt, force, body_hist_slot, body_hist, body_max,
     flange_par, flange_dof, flange_hist, has_flange,
 ):  # fmt: skip
     """The vehicle pass of :mod:`.kernels` for every active instance, the same recurrences to
@@ -641,7 +641,7 @@ def vehicle_pass(
     with a car type too ill-conditioned to filter and, with flange contact, those where a
     wheelset reaches its clearance: elsewhere the contact force is zero throughout and the
     linear result is the exact one."""
-    del in_registers, work, max_wheels
+    del in_registers, max_wheels
     inst = np.flatnonzero(active)
     if inst.size == 0:
         return
