@@ -4,7 +4,14 @@ A check is (quantity, statistic, processing, limit, clause, source, confirmed); 
 turns a results dataset into one :class:`Verdict` per clause of the requested codes.
 """
 
-from .evaluate import STATUSES, Verdict, evaluate, evaluate_code, validate_inputs
+from .evaluate import (
+    STATUSES,
+    Verdict,
+    evaluate,
+    evaluate_code,
+    unconverged_instances,
+    validate_inputs,
+)
 from .formula import evaluate_formula, formula_names, parse_formula
 from .histories import required_histories
 from .output import exit_code, render_verdict_table, verdicts_to_json
@@ -23,6 +30,7 @@ __all__ = [
     "load_code_file",
     "evaluate",
     "evaluate_code",
+    "unconverged_instances",
     "verdicts_to_json",
     "render_verdict_table",
     "exit_code",

@@ -470,24 +470,31 @@ def _governing_of(
     return gu, gv, gl, governing
 
 
-def _unconverged_notes(ds: xr.Dataset, value: xr.DataArray) -> list[str]:
-    """The instances behind ``value`` whose inter-history iteration stopped at
-    ``max_iterations`` without meeting the tolerance, named: their values are the last
-    iteration's, not a converged result."""
+def unconverged_instances(ds: xr.Dataset) -> list[dict[str, Any]]:
+    """The instances whose inter-history iteration stopped at ``max_iterations`` without
+    meeting the tolerance (the results' ``converged``): each as ``where`` (its coordinates,
+    named as in a verdict's governing instance), ``residual`` (the last change) and
+    ``iterations``."""
     if "converged" not in ds:
         return []
     conv = ds["converged"]
-    if not all(d in value.dims for d in conv.dims):
+    out = []
+    for i in np.flatnonzero(~conv.values.astype(bool).ravel()):
+        out.append({"where": _coords_at(conv, int(i)), "residual": float(ds["residual"].values.ravel()[i]),
+                    "iterations": int(ds["iterations"].values.ravel()[i])})
+    return out
+
+
+def _unconverged_notes(ds: xr.Dataset, value: xr.DataArray) -> list[str]:
+    """The instances behind ``value`` that did not converge, named: their values are the last
+    iteration's, not a converged result."""
+    if "converged" not in ds or not all(d in value.dims for d in ds["converged"].dims):
         return []
-    bad = np.flatnonzero(~conv.values.astype(bool).ravel())
-    if bad.size == 0:
+    bad = unconverged_instances(ds)
+    if not bad:
         return []
-    residual = ds["residual"].values.ravel() if "residual" in ds else None
-    named = []
-    for i in bad[:5]:
-        where = _governing_text(_coords_at(conv, int(i)))
-        named.append(f"{where} (change {residual[i]:.2g})" if residual is not None else where)
-    more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+    named = [f"{_governing_text(b['where'])} (change {b['residual']:.2g})" for b in bad[:5]]
+    more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
     return [f"NOT CONVERGED within max_iterations at {'; '.join(named)}{more}: those values are the last iteration's"]
 
 

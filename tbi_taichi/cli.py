@@ -117,24 +117,16 @@ LATERAL_COLUMNS = (
 
 def unconverged_lines(ds) -> list[str]:
     """One line per instance that met no tolerance within max_iterations, named by its
-    coordinates (speed in km/h, sample, ...), with its last change (the results'
-    ``converged``, ``iterations`` and ``residual``)."""
-    if "converged" not in ds:
-        return []
-    import numpy as np  # here, not at the top: ``tbi-check --help`` imports no numpy
+    coordinates, with its last change (:func:`tbi_taichi.checks.unconverged_instances`)."""
+    from .checks import unconverged_instances
 
-    conv = ds["converged"]
     tol = ds.attrs.get("tolerance")
-    lines = []
-    for index in zip(*np.nonzero(~conv.values.astype(bool)), strict=True):
-        at = dict(zip(conv.dims, index, strict=True))
-        where = ", ".join(f"{d} {conv[d].values[i]:g}{' km/h' if d == 'speed' else ''}" if d in conv.coords else f"{d} {i}"
-                          for d, i in at.items())
-        r = float(ds["residual"].values[index])
-        it = int(ds["iterations"].values[index])
-        lines.append(f"{where}: not converged after {it} iterations (last change {r:.2g} against the "
-                     f"tolerance {tol}); its results are the last iteration's: raise analysis.max_iterations")
-    return lines
+    return [
+        f"{', '.join(f'{k} {v:g}' if isinstance(v, float) else f'{k} {v}' for k, v in b['where'].items())}: "
+        f"not converged after {b['iterations']} iterations (last change {b['residual']:.2g} against the "
+        f"tolerance {tol}); its results are the last iteration's: raise analysis.max_iterations"
+        for b in unconverged_instances(ds)
+    ]
 
 
 def maxima_tables(ds) -> list[Table]:

@@ -160,3 +160,27 @@ def test_impedance_step_solves_its_scalar_equation(taichi_cpu):
     same = x.copy()
     K.impedance_update(active, steps, rec, 2 * zeta * omega, omega**2, imp, stride, same, x.copy())
     np.testing.assert_array_equal(same, x)
+
+
+def test_an_unconverged_instance_is_named_in_the_warning_and_the_verdicts(small_report_run):
+    """The results' ``converged`` reaches the terminal warning and the notes of every verdict
+    that reads the instance (the run itself converged; one instance is marked as not)."""
+    from tbi_taichi.checks import evaluate, unconverged_instances
+
+    from tbi_taichi.cli import unconverged_lines
+
+    ds, verdicts, inputs = small_report_run
+    assert unconverged_instances(ds) == [] and unconverged_lines(ds) == []
+    assert not any("NOT CONVERGED" in v.reason for v in verdicts)
+    bad = ds.copy()
+    conv = bad["converged"].values.copy()
+    conv[1, 2] = False
+    bad["converged"] = (bad["converged"].dims, conv)
+    speed = float(bad["speed"].values[1])
+    (only,) = unconverged_instances(bad)
+    assert only["where"] == {"speed_kmh": speed, "sample": 2}
+    (line,) = unconverged_lines(bad)
+    assert f"speed_kmh {speed:g}, sample 2: not converged after" in line
+    flagged = [v for v in evaluate(bad, list(bad.attrs["codes"]), inputs=inputs) if "NOT CONVERGED" in v.reason]
+    assert flagged, "no verdict names the unconverged instance"
+    assert all(f"speed_kmh = {speed:g}, sample = 2" in v.reason for v in flagged)
