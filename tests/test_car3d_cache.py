@@ -156,9 +156,9 @@ def test_error_messages_are_unchanged_and_not_cached():
     with pytest.raises(ValueError) as err:
         c3.car3d(spec, 0.0, name="mine")
     assert str(err.value) == "3D car 'mine': speed = 0.0 m/s, expected a positive number"
-    assert not c3._FRAMES  # nothing was built for the failed calls
+    assert c3.frames_cached() == 0  # nothing was built for the failed calls
     c3.car3d(spec, 50.0)
-    assert len(c3._FRAMES) == 1
+    assert c3.frames_cached() == 1
 
 
 def test_the_cache_is_bounded():
@@ -166,4 +166,4 @@ def test_the_cache_is_bounded():
     for k in range(c3.FRAME_CACHE_SIZE + 5):
         variant = spec.model_copy(update={"wheelbase": spec.wheelbase + 1e-3 * k})
         c3.car3d(variant, 80.0)
-    assert len(c3._FRAMES) == c3.FRAME_CACHE_SIZE
+    assert c3.frames_cached() == c3.FRAME_CACHE_SIZE

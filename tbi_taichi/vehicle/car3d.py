@@ -50,7 +50,7 @@ Garg V. K., Dukkipati R. V. (1984), *Dynamics of Railway Vehicle Systems*, ch. 5
 
 from __future__ import annotations
 
-from collections import OrderedDict
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -235,32 +235,45 @@ class _Frame:
     flange: FlangeContact | None
 
 
-_FRAMES: OrderedDict = OrderedDict()
-
-
 def _frame_key(spec: CarSpec) -> tuple:
     """Stable, hashable key of everything of ``spec`` the frame depends on (the spec is a frozen
     pydantic model: its nested parts hash and compare by value)."""
     return tuple((k, v) for k, v in spec if k not in _NOT_IN_FRAME)
 
 
+class _FrameOf:
+    """A car spec as the frame cache sees it: equal to every spec with the same frame data."""
+
+    __slots__ = ("spec", "key")
+
+    def __init__(self, spec: CarSpec):
+        self.spec, self.key = spec, _frame_key(spec)
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _FrameOf) and self.key == other.key
+
+
+@functools.lru_cache(maxsize=FRAME_CACHE_SIZE)
+def _frame(of: _FrameOf) -> _Frame:
+    return _build_frame(of.spec)
+
+
 def clear_frame_cache() -> None:
     """Forget every cached frame (tests; a process that edits car data in place never needs it:
     the specs are frozen)."""
-    _FRAMES.clear()
+    _frame.cache_clear()
+
+
+def frames_cached() -> int:
+    """How many car frames the cache holds now."""
+    return _frame.cache_info().currsize
 
 
 def _cached_frame(spec: CarSpec) -> _Frame:
-    key = _frame_key(spec)
-    frame = _FRAMES.get(key)
-    if frame is None:
-        frame = _build_frame(spec)
-        _FRAMES[key] = frame
-        while len(_FRAMES) > FRAME_CACHE_SIZE:
-            _FRAMES.popitem(last=False)
-    else:
-        _FRAMES.move_to_end(key)
-    return frame
+    return _frame(_FrameOf(spec))
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
