@@ -337,7 +337,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             n_window = max(n_window, rail_windows([req.slowest_speed], [n_alloc], float(bridge.seg_x0[0]),
                                                   float(bridge.seg_x1[-1]), train.wheel_offset, x_front0, dt)[1])
         d_rail = (arr.put(first, integer=True), arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc)))
-        by_mode = dict(coef=arr.put(K.mode_table(bridge.seg_mode, bridge.seg_coef, n_modes)))
+        by_mode = dict(coef=arr.put(K.mode_table(bridge.seg_mode, bridge.seg_coef, n_modes)),
+                       n_vertical=bridge.n_vertical)
     else:
         by_mode = {}
     force_prev = arr.zeros((n_inst, n_alloc, train.n_inputs))
@@ -380,7 +381,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         if arr.taichi:
             if not rigid:
                 K.rail_motion(active, d_speed, d_nsteps, seg["seg_x0"], seg["seg_x1"], by_mode["coef"],
-                              car["wheel_offset"], x_front0, dt, q, qd, qdd, *d_rail, nc)
+                              car["wheel_offset"], x_front0, dt, q, qd, qdd, *d_rail, nc, by_mode["n_vertical"])
             rail = dict(rail=d_rail)
         K.vehicle_pass(
             active, d_speed, d_nsteps, d_prof, d_group, d_irr, profiles.x0, profiles.dx,

@@ -120,7 +120,7 @@ def vehicle_pass(
             first = first_nd
         rail = (first, table)
         rail_motion(active, speed, n_steps, seg_x0, seg_x1, mode_table(seg_mode, seg_coef, q.shape[2]), wheel_offset,
-                    x_front0, dt, q, qd, qdd, first, table, nc)  # fmt: skip
+                    x_front0, dt, q, qd, qdd, first, table, nc, 0)  # fmt: skip
     has_rail, has_force = ext_rail is not None, car_force is not None
     if not has_rail or not has_force:
         dummy = (lambda shape: np.zeros(shape) if isinstance(q, np.ndarray) else ti.ndarray(q.dtype, shape=shape))  # noqa: E731
@@ -190,15 +190,26 @@ def _channel_shapes(seg_coef: ti.template(), s, k, xl, NC: ti.template()):
 
 @ti.func
 def _rail_cubics(coef: ti.template(), q: ti.template(), qd: ti.template(), qdd: ti.template(), i, n, s,
-                 NCOMP: ti.template()):
+                 n_vertical, NCOMP: ti.template()):
     """The rail's cubic on segment s at step n, summed over the modes before it is evaluated:
     ``S[3 comp + kind, j]`` = Σ_m c_{m,comp,j} (q, q', q'')_m, from the mode-indexed table
     ``coef[s, m, comp, j]`` (:func:`mode_table`). Summing the coefficients first takes 3 ·
     NCOMP · 4 multiply-adds a mode, against evaluating every mode's shape and its derivatives
     at the wheel and then summing; indexing the modes directly (no gather through the
-    segment's active modes, no branch) lets the compiler vectorise the loop."""
+    segment's active modes, no branch) lets the compiler vectorise the loop. The first
+    ``n_vertical`` modes move the rail in z alone (:attr:`.packing.PackedBridge.n_vertical`):
+    their y and rx columns are zero, so they take the z component only."""
     S = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(3 * NCOMP)])
-    for m in range(coef.shape[1]):
+    for m in range(n_vertical):
+        qm = q[i, n, m]
+        qdm = qd[i, n, m]
+        qddm = qdd[i, n, m]
+        for j in ti.static(range(4)):
+            c = coef[s, m, 0, j]
+            S[0, j] += c * qm
+            S[1, j] += c * qdm
+            S[2, j] += c * qddm
+    for m in range(n_vertical, coef.shape[1]):
         qm = q[i, n, m]
         qdm = qd[i, n, m]
         qddm = qdd[i, n, m]
@@ -240,7 +251,7 @@ def _moving_rail(S: ti.template(), comp: ti.template(), order: ti.template(), xl
 @ti.kernel
 def rail_motion(
     active: nd, speed: nd, n_steps: nd, seg_x0: nd, seg_x1: nd, coef: nd, wheel_offset: nd, x_front0: ti.f64, dt: ti.f64,
-    q: nd, qd: nd, qdd: nd, first: nd, rail: nd, NC: ti.template(),
+    q: nd, qd: nd, qdd: nd, first: nd, rail: nd, NC: ti.template(), n_vertical: ti.i32,
 ):
     """The bridge's part of the rail motion under every wheelset: ``rail[i, w, n − first[i, w],
     d · NC + ch]`` = u, u', u'' (d = 0, 1, 2) of rail-input channel ch (z; in 3D z, roll, y,
@@ -271,7 +282,7 @@ def rail_motion(
                 R = ti.Matrix([[0.0, 0.0, 0.0] for _ in range(NC)])
                 if s >= 0:
                     if s != s_last:
-                        S = _rail_cubics(coef, q, qd, qdd, i, n, s, NCOMP)
+                        S = _rail_cubics(coef, q, qd, qdd, i, n, s, n_vertical, NCOMP)
                         s_last = s
                     xl = x - seg_x0[s]
                     if ti.static(NC == 4):
@@ -438,10 +449,15 @@ def _vehicle_pass(
 
 
 @ti.func
-def _spread(coef: ti.template(), load: ti.template(), i, n, s, G: ti.template(), NCOMP: ti.template()):
+def _spread(coef: ti.template(), load: ti.template(), i, n, s, G: ti.template(), n_vertical,
+            NCOMP: ti.template()):
     """load[i, n, m] += Σ_{comp, j} c_{m,comp,j} G[comp, j] over the modes (the mode-indexed
-    table: contiguous in m, each mode its own sum)."""
-    for m in range(coef.shape[1]):
+    table: contiguous in m, each mode its own sum); the first ``n_vertical`` modes through
+    their z cubic alone (their other columns are zero, :func:`_rail_cubics`)."""
+    for m in range(n_vertical):
+        load[i, n, m] = load[i, n, m] + ((coef[s, m, 0, 0] * G[0, 0] + coef[s, m, 0, 1] * G[0, 1]) + (
+            coef[s, m, 0, 2] * G[0, 2] + coef[s, m, 0, 3] * G[0, 3]))
+    for m in range(n_vertical, coef.shape[1]):
         f = load[i, n, m]
         for comp in ti.static(range(NCOMP)):
             f += (coef[s, m, comp, 0] * G[comp, 0] + coef[s, m, comp, 1] * G[comp, 1]) + (
@@ -463,19 +479,22 @@ def mode_table(seg_mode, seg_coef, n_modes: int) -> np.ndarray:
 
 
 def modal_load(active, speed, n_steps, seg_x0, seg_x1, seg_mode, seg_coef, wheel_offset, x_front0, dt, force, load,
-               rail_inputs, coef=None):  # fmt: skip
+               rail_inputs, coef=None, n_vertical=0):  # fmt: skip
     """Generalised modal forces F[i, n, m] = Σ_w Σ_r φ_{m,r}(x_w) N_{w,r} (virtual work) into
     ``load``: :func:`_modal_load` on the rail table by mode ``coef`` (:func:`mode_table`, built
-    from ``seg_mode`` and ``seg_coef`` where the caller passes none)."""
+    from ``seg_mode`` and ``seg_coef`` where the caller passes none; ``n_vertical`` its leading
+    modes that move the rail in z alone, :attr:`.packing.PackedBridge.n_vertical`, of the table
+    the caller passes: 0 takes every component of every mode)."""
     if coef is None:
         coef = mode_table(seg_mode, seg_coef, load.shape[2])
-    _modal_load(active, speed, n_steps, seg_x0, seg_x1, coef, wheel_offset, x_front0, dt, force, load, int(rail_inputs))
+    _modal_load(active, speed, n_steps, seg_x0, seg_x1, coef, wheel_offset, x_front0, dt, force, load, int(rail_inputs),
+                int(n_vertical))
 
 
 @ti.kernel
 def _modal_load(
     active: nd, speed: nd, n_steps: nd, seg_x0: nd, seg_x1: nd, coef: nd, wheel_offset: nd, x_front0: ti.f64, dt: ti.f64,
-    force: nd, load: nd, NC: ti.template(),
+    force: nd, load: nd, NC: ti.template(), n_vertical: ti.i32,
 ):
     """Generalised modal forces F[i, n, m] = Σ_w Σ_r φ_{m,r}(x_w) N_{w,r} (virtual work): the
     transpose of the rail interpolation of :func:`rail_motion`.
@@ -503,7 +522,7 @@ def _modal_load(
                 s = _segment(seg_x0, seg_x1, x)
                 if s != s_cur:
                     if s_cur >= 0:
-                        _spread(coef, load, i, n, s_cur, G, NCOMP)
+                        _spread(coef, load, i, n, s_cur, G, n_vertical, NCOMP)
                     G = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(NCOMP)])
                     s_cur = s
                 if s >= 0:
@@ -517,7 +536,7 @@ def _modal_load(
                             G[2, j] += force[i, n, w * 4 + 1] * pw[j]
                             G[1, j] += force[i, n, w * 4 + 2] * pw[j] + force[i, n, w * 4 + 3] * dpw[j]
             if s_cur >= 0:
-                _spread(coef, load, i, n, s_cur, G, NCOMP)
+                _spread(coef, load, i, n, s_cur, G, n_vertical, NCOMP)
 
 
 @ti.kernel

@@ -305,6 +305,7 @@ class PackedBridge:
     seg_mode: np.ndarray  # (n_seg, k) int32 into the kept modes, -1 padded
     seg_coef: np.ndarray  # (n_seg, k, n_components, 4) rail shape cubics: z, or z, y, rx
     kept_modes: np.ndarray  # indices into bridge modes
+    n_vertical: int  # the kept modes that move the rail in z alone come first: this many
     omega: np.ndarray
     zeta: np.ndarray
     point_shapes: np.ndarray  # (n_points, 2, n_kept)
@@ -337,6 +338,7 @@ def pack_bridge(bridge: ModalBridge, rail_index: int = 0, rail_inputs: int = 1,
         used = np.union1d(used, np.asarray(extra_modes, dtype=int))
     if used.size == 0:
         used = np.zeros(0, dtype=int)
+    used, n_vertical = _vertical_first(used, coef, idx)
     remap = -np.ones(max(bridge.n_modes, 1), dtype=np.int64)
     remap[used] = np.arange(used.size)
     seg_mode = np.where((idx >= 0) & nonzero, remap[np.clip(idx, 0, None)], -1)
@@ -352,10 +354,27 @@ def pack_bridge(bridge: ModalBridge, rail_index: int = 0, rail_inputs: int = 1,
         seg_mode=seg_mode_c.astype(np.int32),
         seg_coef=np.ascontiguousarray(coef_c, dtype=float),
         kept_modes=used,
+        n_vertical=n_vertical,
         omega=bridge.omega[used],
         zeta=bridge.damping_ratios[used],
         point_shapes=np.ascontiguousarray(bridge.point_shapes[:, :, used], dtype=float),
     )
+
+
+def _vertical_first(used: np.ndarray, coef: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, int]:
+    """The kept modes reordered so that those whose rail shape has no y and no rx anywhere
+    come first, and their count. On a straight girder symmetric about its vertical plane the
+    modes split exactly into vertical bending (and longitudinal sway), which move the rail in
+    z alone, and lateral-torsional modes (the case study: 43 and 37 of 80); the rail kernels
+    then sum one component of the first group instead of three. ``coef`` (n_seg, k,
+    n_comp, 4), ``idx`` (n_seg, k) the bridge mode of each column (-1: none)."""
+    if coef.shape[2] == 1 or used.size == 0:
+        return used, int(used.size)
+    lateral = np.zeros(int(max(idx.max(initial=0), used.max())) + 1, dtype=bool)
+    moves = np.abs(coef[:, :, 1:]).max(axis=(2, 3)) > 0.0
+    lateral[idx[(idx >= 0) & moves]] = True
+    vertical = ~lateral[used]
+    return np.concatenate([used[vertical], used[~vertical]]), int(vertical.sum())
 
 
 def sdof_recurrence(omega: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
