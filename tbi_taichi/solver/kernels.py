@@ -192,33 +192,36 @@ def _channel_shapes(seg_coef: ti.template(), s, k, xl, NC: ti.template()):
 def _rail_cubics(coef: ti.template(), q: ti.template(), qd: ti.template(), qdd: ti.template(), i, n, s,
                  n_vertical, NCOMP: ti.template()):
     """The rail's cubic on segment s at step n, summed over the modes before it is evaluated:
-    ``S[3 comp + kind, j]`` = Σ_m c_{m,comp,j} (q, q', q'')_m, from the mode-indexed table
-    ``coef[s, m, comp, j]`` (:func:`mode_table`). Summing the coefficients first takes 3 ·
+    ``S[3 comp + kind, j]`` = Σ_m c_{comp,j,m} (q, q', q'')_m, from the mode-indexed table
+    ``coef[s, comp, j, m]`` (:func:`mode_table`). Summing the coefficients first takes 3 ·
     NCOMP · 4 multiply-adds a mode, against evaluating every mode's shape and its derivatives
-    at the wheel and then summing; indexing the modes directly (no gather through the
-    segment's active modes, no branch) lets the compiler vectorise the loop. The first
-    ``n_vertical`` modes move the rail in z alone (:attr:`.packing.PackedBridge.n_vertical`):
-    their y and rx columns are zero, so they take the z component only."""
+    at the wheel and then summing. The modes are the table's last, contiguous axis, as in
+    the modal histories, and each component is its own loop of twelve sums: the compiler
+    vectorises the loop over the modes (about twice the rate of the mode-by-mode loop over
+    all 36 sums). The first ``n_vertical`` modes move the rail in z alone
+    (:attr:`.packing.PackedBridge.n_vertical`): their y and rx columns are zero, so the y and
+    rx loops start after them."""
     S = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(3 * NCOMP)])
-    for m in range(n_vertical):
-        qm = q[i, n, m]
-        qdm = qd[i, n, m]
-        qddm = qdd[i, n, m]
-        for j in ti.static(range(4)):
-            c = coef[s, m, 0, j]
-            S[0, j] += c * qm
-            S[1, j] += c * qdm
-            S[2, j] += c * qddm
-    for m in range(n_vertical, coef.shape[1]):
-        qm = q[i, n, m]
-        qdm = qd[i, n, m]
-        qddm = qdd[i, n, m]
-        for comp in ti.static(range(NCOMP)):
+    for comp in ti.static(range(NCOMP)):
+        m0 = 0
+        if ti.static(comp > 0):
+            m0 = n_vertical
+        a = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        b = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        c = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        for m in range(m0, coef.shape[3]):
+            qm = q[i, n, m]
+            qdm = qd[i, n, m]
+            qddm = qdd[i, n, m]
             for j in ti.static(range(4)):
-                c = coef[s, m, comp, j]
-                S[3 * comp, j] += c * qm
-                S[3 * comp + 1, j] += c * qdm
-                S[3 * comp + 2, j] += c * qddm
+                k = coef[s, comp, j, m]
+                a[j] += k * qm
+                b[j] += k * qdm
+                c[j] += k * qddm
+        for j in ti.static(range(4)):
+            S[3 * comp, j] = a[j]
+            S[3 * comp + 1, j] = b[j]
+            S[3 * comp + 2, j] = c[j]
     return S
 
 
@@ -448,34 +451,30 @@ def _vehicle_pass(
                 body_max[i, c, k] = peak[k]
 
 
-@ti.func
-def _spread(coef: ti.template(), load: ti.template(), i, n, s, G: ti.template(), n_vertical,
-            NCOMP: ti.template()):
-    """load[i, n, m] += Σ_{comp, j} c_{m,comp,j} G[comp, j] over the modes (the mode-indexed
-    table: contiguous in m, each mode its own sum); the first ``n_vertical`` modes through
-    their z cubic alone (their other columns are zero, :func:`_rail_cubics`)."""
-    for m in range(n_vertical):
-        load[i, n, m] = load[i, n, m] + ((coef[s, m, 0, 0] * G[0, 0] + coef[s, m, 0, 1] * G[0, 1]) + (
-            coef[s, m, 0, 2] * G[0, 2] + coef[s, m, 0, 3] * G[0, 3]))
-    for m in range(n_vertical, coef.shape[1]):
-        f = load[i, n, m]
-        for comp in ti.static(range(NCOMP)):
-            f += (coef[s, m, comp, 0] * G[comp, 0] + coef[s, m, comp, 1] * G[comp, 1]) + (
-                coef[s, m, comp, 2] * G[comp, 2] + coef[s, m, comp, 3] * G[comp, 3])
-        load[i, n, m] = f  # not += (atomic)
-
-
 def mode_table(seg_mode, seg_coef, n_modes: int) -> np.ndarray:
-    """The rail table by mode, ``coef[s, m, comp, j]`` (n_seg, n_modes, n_comp, 4): segment s's
-    cubic of mode m, zero where the mode does not reach the segment (from the packed table's
-    active modes ``seg_mode`` and their cubics ``seg_coef``, numpy arrays or ndarrays). On the
-    case study the piers put every mode on every segment, so nothing is padded; the kernels
-    then index the modal histories directly instead of gathering."""
+    """The rail table by mode, ``coef[s, comp, j, m]`` (n_seg, n_comp, 4, n_modes): segment
+    s's cubic of mode m, zero where the mode does not reach the segment (from the packed
+    table's active modes ``seg_mode`` and their cubics ``seg_coef``, numpy arrays or
+    ndarrays). On the case study the piers put every mode on every segment, so nothing is
+    padded; the kernels then index the modal histories directly instead of gathering, with
+    the modes last (contiguous) as in the modal histories."""
     seg_mode, seg_coef = (a.to_numpy() if hasattr(a, "to_numpy") else np.asarray(a) for a in (seg_mode, seg_coef))
     out = np.zeros((seg_coef.shape[0], n_modes) + seg_coef.shape[2:], dtype=seg_coef.dtype)
     s, k = np.nonzero(seg_mode >= 0)
     out[s, seg_mode[s, k]] = seg_coef[s, k]
-    return out
+    return np.ascontiguousarray(np.moveaxis(out, 1, -1))
+
+
+#: the modal loads' block of modes summed in a thread's own registers (:func:`_modal_load`):
+#: the mode count rounded up to a multiple of this, up to MODE_BLOCK_MAX modes a block
+MODE_BLOCK_STEP = 16
+MODE_BLOCK_MAX = 128
+
+
+def mode_block(n_modes: int) -> int:
+    """The compile-time size of :func:`_modal_load`'s block of modes for ``n_modes``: one block
+    where the modes fit in MODE_BLOCK_MAX, rounded up so that few sizes compile."""
+    return min(-(-max(n_modes, 1) // MODE_BLOCK_STEP) * MODE_BLOCK_STEP, MODE_BLOCK_MAX)
 
 
 def modal_load(active, speed, n_steps, seg_x0, seg_x1, seg_mode, seg_coef, wheel_offset, x_front0, dt, force, load,
@@ -488,13 +487,13 @@ def modal_load(active, speed, n_steps, seg_x0, seg_x1, seg_mode, seg_coef, wheel
     if coef is None:
         coef = mode_table(seg_mode, seg_coef, load.shape[2])
     _modal_load(active, speed, n_steps, seg_x0, seg_x1, coef, wheel_offset, x_front0, dt, force, load, int(rail_inputs),
-                int(n_vertical))
+                int(n_vertical), mode_block(int(load.shape[2])))
 
 
 @ti.kernel
 def _modal_load(
     active: nd, speed: nd, n_steps: nd, seg_x0: nd, seg_x1: nd, coef: nd, wheel_offset: nd, x_front0: ti.f64, dt: ti.f64,
-    force: nd, load: nd, NC: ti.template(), n_vertical: ti.i32,
+    force: nd, load: nd, NC: ti.template(), n_vertical: ti.i32, MB: ti.template(),
 ):
     """Generalised modal forces F[i, n, m] = Σ_w Σ_r φ_{m,r}(x_w) N_{w,r} (virtual work): the
     transpose of the rail interpolation of :func:`rail_motion`.
@@ -502,31 +501,52 @@ def _modal_load(
     The shapes are cubics in the local x of a segment, so the loads of the wheelsets on one
     segment are first summed onto the cubic's coefficients, G[comp, j] = Σ_w Σ_r N_{w,r} ∂^o
     (x_l^j) (z taking the vertical load; in 3D the deck's rx the roll moment, y the lateral load,
-    and y's slope, o = 1, the yaw moment), and then each mode takes Σ c_{m,comp,j} G[comp, j]
+    and y's slope, o = 1, the yaw moment), and then each mode takes Σ c_{comp,j,m} G[comp, j]
     once a segment, not once a wheelset (the wheelsets are in order along the train: those
-    on one segment come one after another)."""
+    on one segment come one after another).
+
+    Each thread sums a block of MB modes (:func:`mode_block`; one block on the case study) in
+    its own local array and writes the step's loads once: summed in place in ``load`` the
+    loop over the modes did not vectorise (the compiler cannot tell the table and the loads
+    apart), about 4 times slower. The first ``n_vertical`` modes take their z cubic alone
+    (their y and rx columns are zero, :func:`_rail_cubics`)."""
     n_inst = active.shape[0]
     n_max = load.shape[1]
     n_modes = load.shape[2]
     n_wheels = wheel_offset.shape[0]
+    n_blocks = (n_modes + MB - 1) // MB
     NCOMP = ti.static(1 if NC == 1 else 3)
-    for i, n in ti.ndrange(n_inst, n_max):
+    for i, n, b in ti.ndrange(n_inst, n_max, n_blocks):
         if active[i] != 0 and n < n_steps[i]:
-            for m in range(n_modes):
-                load[i, n, m] = 0.0
+            base = b * MB
+            top = ti.min(base + MB, n_modes)
+            mid = ti.min(ti.max(n_vertical, base), top)  # [base, mid): z alone
+            acc = ti.Vector([0.0 for _ in range(MB)])
             V = speed[i]
             s_cur = -1
             G = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(NCOMP)])
-            for w in range(n_wheels):
-                x = x_front0 + V * n * dt - wheel_offset[w]
-                s = _segment(seg_x0, seg_x1, x)
+            for w in range(n_wheels + 1):  # the last turn (no wheelset) closes the last segment
+                s = -1
+                xl = 0.0
+                if w < n_wheels:
+                    x = x_front0 + V * n * dt - wheel_offset[w]
+                    s = _segment(seg_x0, seg_x1, x)
+                    if s >= 0:
+                        xl = x - seg_x0[s]
                 if s != s_cur:
                     if s_cur >= 0:
-                        _spread(coef, load, i, n, s_cur, G, n_vertical, NCOMP)
+                        for m in range(base, mid):
+                            acc[m - base] += (coef[s_cur, 0, 0, m] * G[0, 0] + coef[s_cur, 0, 1, m] * G[0, 1]) + (
+                                coef[s_cur, 0, 2, m] * G[0, 2] + coef[s_cur, 0, 3, m] * G[0, 3])
+                        for m in range(mid, top):
+                            f = acc[m - base]
+                            for comp in ti.static(range(NCOMP)):
+                                f += (coef[s_cur, comp, 0, m] * G[comp, 0] + coef[s_cur, comp, 1, m] * G[comp, 1]) + (
+                                    coef[s_cur, comp, 2, m] * G[comp, 2] + coef[s_cur, comp, 3, m] * G[comp, 3])
+                            acc[m - base] = f
                     G = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(NCOMP)])
                     s_cur = s
                 if s >= 0:
-                    xl = x - seg_x0[s]
                     pw = ti.Vector([1.0, xl, xl * xl, xl * xl * xl])
                     for j in ti.static(range(4)):
                         G[0, j] += force[i, n, w * NC] * pw[j]
@@ -535,8 +555,8 @@ def _modal_load(
                         for j in ti.static(range(4)):
                             G[2, j] += force[i, n, w * 4 + 1] * pw[j]
                             G[1, j] += force[i, n, w * 4 + 2] * pw[j] + force[i, n, w * 4 + 3] * dpw[j]
-            if s_cur >= 0:
-                _spread(coef, load, i, n, s_cur, G, n_vertical, NCOMP)
+            for m in range(base, top):
+                load[i, n, m] = acc[m - base]
 
 
 @ti.kernel
