@@ -559,6 +559,38 @@ def _modal_load(
                 load[i, n, m] = acc[m - base]
 
 
+#: modes stepped together by one thread of :func:`modal_integrate` and :func:`impedance_update`:
+#: their recurrences are serial in time, one mode a thread waits on each step's latency
+MODE_LANES = 8
+
+
+@ti.func
+def _integrate_modes(rec: ti.template(), two_zeta_omega: ti.template(), omega2: ti.template(), load: ti.template(),
+                     q: ti.template(), qd: ti.template(), qdd: ti.template(), i, base, n_steps_i, L: ti.template()):
+    """Modes base .. base + L − 1 of instance i over its steps (:func:`modal_integrate`)."""
+    R = ti.Matrix([[rec[base + l, k] for k in range(8)] for l in range(L)])
+    c2 = ti.Vector([two_zeta_omega[base + l] for l in range(L)])
+    k2 = ti.Vector([omega2[base + l] for l in range(L)])
+    qm = ti.Vector([0.0 for _ in range(L)])
+    vm = ti.Vector([0.0 for _ in range(L)])
+    f0 = ti.Vector([load[i, 0, base + l] for l in range(L)])
+    for l in ti.static(range(L)):
+        q[i, 0, base + l] = 0.0
+        qd[i, 0, base + l] = 0.0
+        qdd[i, 0, base + l] = f0[l]
+    for n in range(1, n_steps_i):
+        f1 = ti.Vector([load[i, n, base + l] for l in range(L)])
+        for l in ti.static(range(L)):
+            qn = R[l, 0] * qm[l] + R[l, 1] * vm[l] + R[l, 2] * f0[l] + R[l, 3] * f1[l]
+            vn = R[l, 4] * qm[l] + R[l, 5] * vm[l] + R[l, 6] * f0[l] + R[l, 7] * f1[l]
+            q[i, n, base + l] = qn
+            qd[i, n, base + l] = vn
+            qdd[i, n, base + l] = f1[l] - c2[l] * vn - k2[l] * qn
+            qm[l] = qn
+            vm[l] = vn
+        f0 = f1
+
+
 @ti.kernel
 def modal_integrate(
     active: nd, n_steps: nd, rec: nd, two_zeta_omega: nd, omega2: nd,
@@ -568,27 +600,20 @@ def modal_integrate(
 
     ``rec[m, 0..7]`` = A, B, C, D, A', B', C', D' (Chopra, *Dynamics of Structures*, Table
     5.2.1): q_{n+1} = A q + B q' + C F_n + D F_{n+1}; q'_{n+1} = A' q + B' q' + C' F_n + D' F_{n+1}.
+    A thread steps MODE_LANES neighbouring modes together (the rest one by one): their
+    recurrences are independent, so the processor overlaps them, and they read and write
+    neighbouring numbers of each step (about twice the rate of a mode a thread).
     """
     n_inst = active.shape[0]
     n_modes = q.shape[2]
-    for i, m in ti.ndrange(n_inst, n_modes):
+    for i, b in ti.ndrange(n_inst, (n_modes + MODE_LANES - 1) // MODE_LANES):
         if active[i] != 0:
-            qm = 0.0
-            vm = 0.0
-            f0 = load[i, 0, m]
-            q[i, 0, m] = 0.0
-            qd[i, 0, m] = 0.0
-            qdd[i, 0, m] = f0
-            for n in range(1, n_steps[i]):
-                f1 = load[i, n, m]
-                qn = rec[m, 0] * qm + rec[m, 1] * vm + rec[m, 2] * f0 + rec[m, 3] * f1
-                vn = rec[m, 4] * qm + rec[m, 5] * vm + rec[m, 6] * f0 + rec[m, 7] * f1
-                q[i, n, m] = qn
-                qd[i, n, m] = vn
-                qdd[i, n, m] = f1 - two_zeta_omega[m] * vn - omega2[m] * qn
-                qm = qn
-                vm = vn
-                f0 = f1
+            base = b * MODE_LANES
+            if base + MODE_LANES <= n_modes:
+                _integrate_modes(rec, two_zeta_omega, omega2, load, q, qd, qdd, i, base, n_steps[i], MODE_LANES)
+            else:
+                for m in range(base, n_modes):
+                    _integrate_modes(rec, two_zeta_omega, omega2, load, q, qd, qdd, i, m, n_steps[i], 1)
 
 
 @ti.func
@@ -1017,6 +1042,39 @@ def rail_impedance(
                                 impedance[i, j, m, e] = impedance[i, j, m, e] + v  # not += (atomic)
 
 
+@ti.func
+def _impedance_modes(rec: ti.template(), two_zeta_omega: ti.template(), omega2: ti.template(),
+                     impedance: ti.template(), stride, load: ti.template(), load_new: ti.template(), i, base, n_steps_i,
+                     L: ti.template()):
+    """Modes base .. base + L − 1 of instance i over its steps (:func:`impedance_update`)."""
+    R = ti.Matrix([[rec[base + l, k] for k in range(8)] for l in range(L)])
+    c2 = ti.Vector([two_zeta_omega[base + l] for l in range(L)])
+    k2 = ti.Vector([omega2[base + l] for l in range(L)])
+    qm = ti.Vector([0.0 for _ in range(L)])
+    vm = ti.Vector([0.0 for _ in range(L)])
+    d_prev = ti.Vector([0.0 for _ in range(L)])
+    for l in ti.static(range(L)):
+        m = base + l
+        d_prev[l] = (load_new[i, 0, m] - load[i, 0, m]) / (1.0 - impedance[i, 0, m, 2])
+        load[i, 0, m] = load[i, 0, m] + d_prev[l]  # not += (atomic)
+    for n in range(1, n_steps_i):
+        j = n // stride
+        for l in ti.static(range(L)):
+            m = base + l
+            dk = impedance[i, j, m, 0]
+            dc = impedance[i, j, m, 1]
+            dm = impedance[i, j, m, 2]
+            aq = R[l, 0] * qm[l] + R[l, 1] * vm[l] + R[l, 2] * d_prev[l]
+            av = R[l, 4] * qm[l] + R[l, 5] * vm[l] + R[l, 6] * d_prev[l]
+            coef = 1.0 - dk * R[l, 3] - dc * R[l, 7] - dm * (1.0 - c2[l] * R[l, 7] - k2[l] * R[l, 3])
+            rhs = load_new[i, n, m] - load[i, n, m] + dk * aq + dc * av - dm * (c2[l] * av + k2[l] * aq)
+            d = rhs / coef
+            qm[l] = aq + R[l, 3] * d
+            vm[l] = av + R[l, 7] * d
+            d_prev[l] = d
+            load[i, n, m] = load[i, n, m] + d
+
+
 @ti.kernel
 def impedance_update(active: nd, n_steps: nd, rec: nd, two_zeta_omega: nd, omega2: nd, impedance: nd,
                      stride: ti.i32, load: nd, load_new: nd):
@@ -1028,40 +1086,19 @@ def impedance_update(active: nd, n_steps: nd, rec: nd, two_zeta_omega: nd, omega
     step is one scalar equation). The fixed point, so the converged result, is the plain
     iteration's; the step only removes the part of the error the iteration would otherwise
     carry from one pass to the next (at 2 % damping, 1–3 % of added mass and the creep damping
-    of the wheelsets, a contraction of about 0.4 a pass becomes about 0.13)."""
+    of the wheelsets, a contraction of about 0.4 a pass becomes about 0.13). MODE_LANES modes
+    a thread, as in :func:`modal_integrate` (each step's division waits on the last)."""
     n_inst = active.shape[0]
     n_modes = load.shape[2]
-    for i, m in ti.ndrange(n_inst, n_modes):
+    for i, b in ti.ndrange(n_inst, (n_modes + MODE_LANES - 1) // MODE_LANES):
         if active[i] != 0:
-            A = rec[m, 0]
-            B = rec[m, 1]
-            C = rec[m, 2]
-            D = rec[m, 3]
-            Ap = rec[m, 4]
-            Bp = rec[m, 5]
-            Cp = rec[m, 6]
-            Dp = rec[m, 7]
-            c2 = two_zeta_omega[m]
-            k2 = omega2[m]
-            r0 = load_new[i, 0, m] - load[i, 0, m]
-            d_prev = r0 / (1.0 - impedance[i, 0, m, 2])
-            load[i, 0, m] = load[i, 0, m] + d_prev  # not += (atomic)
-            qm = 0.0
-            vm = 0.0
-            for n in range(1, n_steps[i]):
-                j = n // stride
-                dk = impedance[i, j, m, 0]
-                dc = impedance[i, j, m, 1]
-                dm = impedance[i, j, m, 2]
-                aq = A * qm + B * vm + C * d_prev
-                av = Ap * qm + Bp * vm + Cp * d_prev
-                coef = 1.0 - dk * D - dc * Dp - dm * (1.0 - c2 * Dp - k2 * D)
-                rhs = load_new[i, n, m] - load[i, n, m] + dk * aq + dc * av - dm * (c2 * av + k2 * aq)
-                d = rhs / coef
-                qm = aq + D * d
-                vm = av + Dp * d
-                d_prev = d
-                load[i, n, m] = load[i, n, m] + d
+            base = b * MODE_LANES
+            if base + MODE_LANES <= n_modes:
+                _impedance_modes(rec, two_zeta_omega, omega2, impedance, stride, load, load_new, i, base, n_steps[i],
+                                 MODE_LANES)
+            else:
+                for m in range(base, n_modes):
+                    _impedance_modes(rec, two_zeta_omega, omega2, impedance, stride, load, load_new, i, m, n_steps[i], 1)
 
 
 @ti.kernel
