@@ -83,8 +83,10 @@ PROFILES_A_WHEELSET = 12
 RAIL_IRR_SCALE_FLOPS = 4 + 1 + 4 + 3
 #: _rail_cubics (rail_motion, once a rail segment and step for the wheelsets on it): a mode of
 #: the rail table by mode (kernels.mode_table: every kept mode, zero where it misses the
-#: segment), components (3 in 3D, 1 vertical) x 4 coefficients x (q, q', q'') multiply-adds
+#: segment), components (3 in 3D, 1 vertical) x 4 coefficients x (q, q', q'') multiply-adds;
+#: a mode that moves the rail in z alone (PackedBridge.n_vertical) takes the z component only
 CUBICS_MADDS_PER_MODE = {4: 36, 1: 12}
+CUBICS_MADDS_PER_VERTICAL_MODE = 12
 CUBICS_MODAL_LOADS_PER_MODE = 3  # q, q', q''
 #: one cubic c0 + c1 x + c2 x^2 + c3 x^3 at xl: value 6, first derivative 6, second 4, third 1
 CUBIC_DERIV_FLOPS = (6, 6, 4, 1)
@@ -116,6 +118,7 @@ MOMENTS_FLOPS = {4: 1 + 2 + 8 + 8 + 16 + 2, 1: 1 + 2 + 8}
 #: modal_load a segment run (the wheelsets on one segment at a step) and mode of the rail table
 #: by mode: a component 4 multiplies and 3 additions, one more to add it to the load
 SPREAD_FLOPS_PER_MODE = {4: 3 * 8, 1: 8}
+SPREAD_FLOPS_PER_VERTICAL_MODE = 8
 #: modal_integrate a mode-step: q (7), q' (7), q'' = F - 2 zeta omega q' - omega^2 q (4)
 MODAL_INTEGRATE_FLOPS = 18
 #: deck_change a point, direction and mode: u += phi q, a += phi q''
@@ -338,7 +341,7 @@ def run_rates(args) -> dict:
 # count
 
 
-def occupancy(packed_bridge, wheel_offset, speeds, dt, train_length, extent, approach) -> dict:
+def occupancy(packed_bridge, wheel_offset, car_wheel0, speeds, dt, train_length, extent, approach) -> dict:
     """From the crossing plan: the fraction of wheelset-steps on the bridge (on a rail segment,
     as the kernels' _segment finds it) and the mean number of active modes of the segment under
     an occupied wheelset, weighted by the steps spent there; averaged over ``speeds``."""
@@ -362,7 +365,26 @@ def occupancy(packed_bridge, wheel_offset, speeds, dt, train_length, extent, app
         runs_total += weight * int(((seg[:, 1:] != seg[:, :-1]) & (seg[:, 1:] >= 0)).sum() + (seg[:, 0] >= 0).sum())
     n_inst_steps = steps_total / wheel_offset.size
     return dict(on=on_total / steps_total, modes=modes_total / max(on_total, 1), k_max=int(packed_bridge.seg_mode.shape[1]),
-                n_seg=int(x0.size), n_modes=packed_bridge.n_modes, runs=runs_total / n_inst_steps)
+                n_seg=int(x0.size), n_modes=packed_bridge.n_modes, n_vertical=packed_bridge.n_vertical,
+                runs=runs_total / n_inst_steps, resumed=resumed_fraction(packed_bridge, wheel_offset, car_wheel0, speeds, dt,
+                                                                        train_length, extent, approach))
+
+
+def resumed_fraction(packed_bridge, wheel_offset, car_wheel0, speeds, dt, train_length, extent, approach) -> float:
+    """The fraction of its car-steps a vehicle pass after the first runs: every car resumes at
+    the first step of its wheelsets' rail-motion windows (kernels.vehicle_pass, ``resume``)."""
+    from tbi_taichi.solver.crossing import plan_crossing
+    from tbi_taichi.solver.packing import rail_windows
+
+    run = total_steps = 0
+    for v in np.asarray(speeds, float):
+        c = plan_crossing(float(v), dt, train_length, extent, approach)
+        first, _ = rail_windows([v], [c.n_steps], float(packed_bridge.seg_x0[0]), float(packed_bridge.seg_x1[-1]),
+                                wheel_offset, c.x_front0, dt)
+        start = np.minimum.reduceat(first, car_wheel0, axis=1)
+        run += int((c.n_steps - start).sum())
+        total_steps += c.n_steps * start.size
+    return run / total_steps
 
 
 def car_step_counts(pt, occ: dict, kept_car_fraction: float) -> dict:
@@ -421,27 +443,30 @@ def bridge_step_counts(pt, occ: dict, n_points: int) -> dict:
     nc = pt.rail_inputs
     nwh = pt.n_wheels
     nm = occ["n_modes"]
+    nv = occ["n_vertical"] if nc == 4 else 0  # vertical models: every mode is z alone already
     on_w = nwh * occ["on"]
     runs = occ["runs"]
     ncomp = 3 if nc == 4 else 1
+    cubics = nv * CUBICS_MADDS_PER_VERTICAL_MODE + (nm - nv) * CUBICS_MADDS_PER_MODE[nc]
+    spread = nv * SPREAD_FLOPS_PER_VERTICAL_MODE + (nm - nv) * SPREAD_FLOPS_PER_MODE[nc]
+    table = (nv + (nm - nv) * ncomp) * 4 * F8  # the table's coefficients a segment run reads
     search = math.ceil(math.log2(max(occ["n_seg"], 2)))
     c = {
-        "rail_motion": dict(flops=nwh * POSITION_FLOPS + runs * nm * 2 * CUBICS_MADDS_PER_MODE[nc]
-                            + on_w * MOVING_RAIL_FLOPS[nc],
+        "rail_motion": dict(flops=nwh * POSITION_FLOPS + runs * 2 * cubics + on_w * MOVING_RAIL_FLOPS[nc],
                             # wheel_offset and the bridge-extent test a wheelset, the binary search and
                             # seg_x0[s] on the bridge; a segment run, the table's coefficients a mode
-                            op=nwh * 3 * F8 + on_w * (search + 1) * F8 + runs * nm * 4 * ncomp * F8,
+                            op=nwh * 3 * F8 + on_w * (search + 1) * F8 + runs * table,
                             state=0.0,
                             # q, q', q'' a run and mode; u, u', u'' of every rail input written
                             io=runs * nm * CUBICS_MODAL_LOADS_PER_MODE * F8 + nwh * 3 * nc * F8),
-        "modal_load": dict(flops=nwh * POSITION_FLOPS + on_w * MOMENTS_FLOPS[nc] + runs * nm * SPREAD_FLOPS_PER_MODE[nc],
+        "modal_load": dict(flops=nwh * POSITION_FLOPS + on_w * MOMENTS_FLOPS[nc] + runs * spread,
                            # wheel_offset and the bridge-extent test a wheelset, the binary search and
                            # seg_x0[s] on the bridge; a segment run, the table's coefficients a mode
-                           op=nwh * 3 * F8 + on_w * (search + 1) * F8 + runs * nm * 4 * ncomp * F8,
-                           state=0.0,
-                           # zeroing the loads; the rail loads of a wheelset on the bridge; a run, the
-                           # load read and written a mode
-                           io=nm * F8 + on_w * nc * F8 + runs * nm * 2 * F8),
+                           op=nwh * 3 * F8 + on_w * (search + 1) * F8 + runs * table,
+                           # the step's loads summed in the thread's own block of modes
+                           state=runs * nm * 2 * F8,
+                           # the rail loads of a wheelset on the bridge; the step's loads written once
+                           io=on_w * nc * F8 + nm * F8),
         "modal_integrate": dict(flops=nm * MODAL_INTEGRATE_FLOPS, op=nm * 10 * F8, state=0.0, io=nm * 4 * F8),
         "deck_change": dict(flops=n_points * 2 * nm * DECK_FLOPS_PER_MODE, op=n_points * 2 * nm * F8, state=0.0,
                             io=n_points * 2 * (nm * 2 * F8 + 4 * F8)),
@@ -455,13 +480,14 @@ def bridge_step_counts(pt, occ: dict, n_points: int) -> dict:
     return c
 
 
-def passes_per_iteration(k: float) -> dict:
+def passes_per_iteration(k: float, resumed: float = 1.0) -> dict:
     """How many times each pass runs over an instance that takes k iterations
-    (interhistory.solve_batch): the rigid-bridge vehicle pass and one a loop iteration; the rail
+    (interhistory.solve_batch): the rigid-bridge vehicle pass and one a loop iteration, those
+    over the fraction ``resumed`` of the steps (each car from where it reaches the bridge); the rail
     motion under the wheelsets before every vehicle pass but the rigid bridge's; a bridge
     pass a loop iteration and the final one; an update between iterations; the final relaxed
     update once; the rail impedance once a batch."""
-    return {"vehicle": k + 1, "rail_motion": k, "modal_load": k + 1, "force_change": k + 1, "modal_integrate": k + 1,
+    return {"vehicle": 1 + k * resumed, "rail_motion": k, "modal_load": k + 1, "force_change": k + 1, "modal_integrate": k + 1,
             "deck_change": k + 1, "impedance_update": max(k - 1, 0), "relaxed_update": 1, "rail_impedance": 1}
 
 
@@ -485,7 +511,8 @@ def print_counts(label: str, pt, occ, n_points, kept, rate_src: list[tuple[str, 
           f"car-body {np.mean(pt.mats['body_acc_ptr'][pt.car_op.ravel(), -1]):.0f} of {6 * pt.mats['W'].shape[1]}")
     print(f"rail: {occ['n_modes']} kept modes, {occ['n_seg']} segments of up to {occ['k_max']} modes; a wheelset is "
           f"on the bridge {100 * occ['on']:.1f} % of the steps, under it {occ['modes']:.1f} active modes (mean); "
-          f"{occ['runs']:.1f} segment runs an instance-step; {n_points} output point(s)")
+          f"{occ['runs']:.1f} segment runs an instance-step; {n_points} output point(s); {occ['n_vertical']} modes move "
+          f"the rail in z alone; a pass after the first runs {100 * occ['resumed']:.1f} % of the car-steps")
     cs = total(car)
     rows = [[k, v["flops"], v["op"], v["state"], v["io"], 100 * v["flops"] / cs["flops"]] for k, v in car.items()]
     rows.append(["car-step total", cs["flops"], cs["op"], cs["state"], cs["io"], 100.0])
@@ -499,23 +526,24 @@ def print_counts(label: str, pt, occ, n_points, kept, rate_src: list[tuple[str, 
     it_rows += [[k, v["flops"], v["op"], v["state"], v["io"]] for k, v in br.items()]
     print("per instance-step, one execution of each pass (rail_impedance: once a batch, one step in 8)")
     print(table(["pass", "flops", "B shared", "B state", "B io"], it_rows, ["{}", "{:,.0f}", "{:,.0f}", "{:,.0f}", "{:,.0f}"]))
-    per_iter = {k: veh[k] + br["rail_motion"][k] + br["modal_load"][k] + br["force_change"][k] + br["modal_integrate"][k]
+    # an iteration's vehicle pass resumes every car where it reaches the bridge
+    per_iter = {k: occ["resumed"] * veh[k] + br["rail_motion"][k] + br["modal_load"][k] + br["force_change"][k] + br["modal_integrate"][k]
                 + br["deck_change"][k] + br["impedance_update"][k] for k in veh}
     print(f"one iteration (rail motion, vehicle pass, modal loads, force change, bridge pass, update) per instance-step: "
           f"{per_iter['flops']:,.0f} flops, {nbytes(per_iter):,.0f} B ({per_iter['io']:,.0f} B io); "
-          f"vehicle pass {100 * veh['flops'] / per_iter['flops']:.1f} % of the flops")
+          f"vehicle pass {100 * occ['resumed'] * veh['flops'] / per_iter['flops']:.1f} % of the flops")
     # where the flops of an iteration go
     sparse = sum(car[k]["flops"] for k in ("R x s' (effective load)", "A x r (x_new, dense blocks)", "Newmark update", "Z x s + static (rail loads)",
-                                            "car-body rows")) * n_cars
+                                            "car-body rows")) * n_cars * occ["resumed"]
     rail_modal = br["rail_motion"]["flops"]
-    irr = car["rail: irregularity (12 interp.)"]["flops"] * n_cars
+    irr = car["rail: irregularity (12 interp.)"]["flops"] * n_cars * occ["resumed"]
     print(f"  an iteration's flops: car's sparse step {100 * sparse / per_iter['flops']:.1f} %, modal rail interpolation "
           f"{100 * rail_modal / per_iter['flops']:.1f} %, irregularity {100 * irr / per_iter['flops']:.1f} %, modal loads "
           f"{100 * br['modal_load']['flops'] / per_iter['flops']:.1f} %, bridge pass + update + force change "
           f"{100 * (br['modal_integrate']['flops'] + br['deck_change']['flops'] + br['impedance_update']['flops'] + br['force_change']['flops']) / per_iter['flops']:.1f} %")
     out_rows = []
     for name, rate, k in rate_src:
-        runs = passes_per_iteration(k)
+        runs = passes_per_iteration(k, occ["resumed"])
         inst = {key: runs["vehicle"] * veh[key] + sum(runs[p] * br[p][key] for p in br) for key in veh}
         gf = inst["flops"] * rate / 1e9
         gb = nbytes(inst) * rate / 1e9
@@ -569,7 +597,7 @@ def run_count(args, rates: dict | None) -> None:
     for name, rate, k, speeds in src:
         pt = pack_train([models.train.at_speed(float(v)) for v in np.unique(speeds)], a.time_step)
         pb = pack_bridge(models.bridge, 0, pt.rail_inputs)
-        occ = occupancy(pb, pt.wheel_offset, speeds, a.time_step, models.train.length_over_axles,
+        occ = occupancy(pb, pt.wheel_offset, pt.car_wheel0, speeds, a.time_step, models.train.length_over_axles,
                         models.bridge.x_extent, a.approach_length)
         print_counts(f"benchmark case ({args.spans} spans{' on piers' if args.piers else ''}, dt {a.time_step} s): {name}",
                      pt, occ, len(models.bridge.points), 0.0, [(name, rate, k)], machine, bw)
@@ -585,7 +613,7 @@ def run_count(args, rates: dict | None) -> None:
     r = timed_solve(request(cfg, models, speeds, np.zeros(n, int), keep=keep, cars=cars, wheelsets=wheelsets), backend)
     pt = pack_train([models.train.at_speed(float(v)) for v in np.unique(speeds)], a.time_step)
     pb = pack_bridge(models.bridge, 0, pt.rail_inputs)
-    occ = occupancy(pb, pt.wheel_offset, speeds, a.time_step, models.train.length_over_axles, models.bridge.x_extent,
+    occ = occupancy(pb, pt.wheel_offset, pt.car_wheel0, speeds, a.time_step, models.train.length_over_axles, models.bridge.x_extent,
                     a.approach_length)
     name = f"taichi batch {n} ({'300' if n == 1 else '200-400'} km/h)"
     print(f"case study timing: {r['wall']:.1f} s for {r['steps']:,} instance-steps, {r['iterations']:.2f} iterations, "

@@ -204,3 +204,48 @@ def test_modal_integration_is_the_exact_recurrence():
             peak = np.abs(want).max(axis=0)
             assert np.all(np.abs(got[i, :n] - want).max(axis=0) <= 1e-10 * peak), name
             assert np.isnan(got[i, n:]).all(), name  # nothing past n_steps
+
+
+@pytest.mark.parametrize("model", ["3d", "2d"])
+def test_a_pass_resumed_where_the_cars_reach_the_bridge_equals_one_from_rest(taichi_cpu, bridge, train_3d, model):
+    """The Taichi pass with ``resume``: the first pass (mode 1) saves each car's state at its
+    wheelsets' first rail-motion window step; a later pass (mode 2) on a different bridge
+    motion resumes there. Against passes from rest on the same arrays, bit for bit: before the
+    start step the bridge moves no wheelset (the table is zero there), so the earlier steps
+    are the same ones, and a resumed pass must carry the state, the car-body peaks and, in
+    3D, the last rail inputs that the next step reads, exactly."""
+    from tbi_taichi.solver import kernels
+    from tbi_taichi.solver.packing import rail_windows
+
+    cars = list(library_train("CRH380BL").cars)[:4]
+    train = train_3d if model == "3d" else train_from_cars("CRH380BL, first cars", cars, model="2d")
+    args = _pass_arrays(train, bridge)
+    first, n_window = rail_windows(args["speed"], args["n_steps"], float(args["seg_x0"][0]), float(args["seg_x1"][-1]),
+                                   args["wheel_offset"], args["x_front0"], args["dt"])  # fmt: skip
+    start = np.minimum.reduceat(first, args["car_wheel0"], axis=1).astype(np.int32)
+    assert start.min() > 0  # every car starts on the approach: the resumed passes skip steps
+    saved = np.zeros(start.shape + (kernels.car_state_size(args["mats"], args["in_registers"]),))
+    nc = args["rail_inputs"]
+    coef = kernels.mode_table(args["seg_mode"], args["seg_coef"], args["q"].shape[2])
+
+    def table(scale):
+        out = np.zeros((args["force"].shape[0], args["wheel_offset"].size, n_window, 3 * nc))
+        kernels.rail_motion(args["active"], args["speed"], args["n_steps"], args["seg_x0"], args["seg_x1"], coef,
+                            args["wheel_offset"], args["x_front0"], args["dt"], scale * args["q"], scale * args["qd"],
+                            scale * args["qdd"], first, out, nc, 0)  # fmt: skip
+        return out
+
+    rigid, moving = table(0.0), table(1.0)
+    assert np.abs(moving).max() > 0.0
+    from_rest = {}
+    for name, tab in (("rigid", rigid), ("moving", moving)):
+        from_rest[name] = _run(kernels, dict(args, rail=(first, tab)))
+    saving = _run(kernels, dict(args, rail=(first, rigid), resume=(start, saved, 1)))
+    for name in ("force", "body_hist", "body_max"):
+        np.testing.assert_array_equal(saving[name], from_rest["rigid"][name], err_msg=name)
+    # the resumed pass writes from the start steps on; the saving pass's earlier steps stand
+    resumed_all = {k: saving[k].copy() for k in ("force", "body_hist", "body_max")}
+    resumed = _run(kernels, dict(args, rail=(first, moving), resume=(start, saved, 2), **resumed_all))
+    for name in ("force", "body_hist", "body_max"):
+        np.testing.assert_array_equal(resumed[name], from_rest["moving"][name], err_msg=name)
+    assert not np.array_equal(from_rest["moving"]["force"], from_rest["rigid"]["force"])

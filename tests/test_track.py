@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import icelike_car
 
 from tbi_taichi.vehicle.model import train_from_cars
 from tbi_taichi.vehicle.track import (
@@ -41,8 +42,6 @@ from tbi_taichi.verification.track_builders import (
     p2_forces,
 )
 from tbi_taichi.verification.track_builders import wheelset as _wheelset
-
-from helpers import icelike_car
 
 
 @pytest.mark.parametrize("radius", [0.43, 0.46, 0.5])
@@ -251,8 +250,9 @@ def test_run_on_the_track_writes_the_contact_results_and_checks_read_them(taichi
     """A run with contact = "track": the contact-loss variables and the attributes that name
     the model, and the checks evaluate it (no attribute of the track may shadow an assessment
     input: "track" is the [assessment] one)."""
-    import tbi_taichi
     from tbi_taichi.checks import evaluate
+
+    import tbi_taichi
     from tbi_taichi.config import load_config
 
     raw = _config(speeds_kmh=[350.0], tolerance=3e-3, time_step=0.0005, backend="cpu", contact="track")

@@ -337,6 +337,10 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             n_window = max(n_window, rail_windows([req.slowest_speed], [n_alloc], float(bridge.seg_x0[0]),
                                                   float(bridge.seg_x1[-1]), train.wheel_offset, x_front0, dt)[1])
         d_rail = (arr.put(first, integer=True), arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc)))
+        # each car's first step in its wheelsets' windows: the passes after the first resume there
+        car_start = np.minimum.reduceat(first, train.car_wheel0, axis=1).astype(np.int32)
+        d_resume = (arr.put(car_start, integer=True),
+                    arr.zeros((n_inst, train.n_cars, K.car_state_size(train.mats, train.in_registers))))
         by_mode = dict(coef=arr.put(K.mode_table(bridge.seg_mode, bridge.seg_coef, n_modes)),
                        n_vertical=bridge.n_vertical)
     else:
@@ -382,7 +386,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             if not rigid:
                 K.rail_motion(active, d_speed, d_nsteps, seg["seg_x0"], seg["seg_x1"], by_mode["coef"],
                               car["wheel_offset"], x_front0, dt, q, qd, qdd, *d_rail, nc, by_mode["n_vertical"])
-            rail = dict(rail=d_rail)
+            rail = dict(rail=d_rail, resume=(*d_resume, 1 if rigid else 2))
         K.vehicle_pass(
             active, d_speed, d_nsteps, d_prof, d_group, d_irr, profiles.x0, profiles.dx,
             seg["seg_x0"], seg["seg_x1"], seg["seg_mode"], seg["seg_coef"],

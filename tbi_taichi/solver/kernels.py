@@ -83,9 +83,18 @@ def vehicle_pass(
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
     car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
     x_front0, dt, force, body_hist_slot, body_hist, body_max,
-    flange_par, flange_dof, flange_hist, has_flange, rail=None, ext_rail=None, car_force=None,
+    flange_par, flange_dof, flange_hist, has_flange, rail=None, ext_rail=None, car_force=None, resume=None,
 ):
     """Step every car of every active instance over its whole crossing.
+
+    ``resume`` = (start, saved, mode): until its wheelsets' rail-motion windows begin
+    (``start`` (n_inst, n_cars), :func:`.packing.rail_windows`) a car runs on the ground, and
+    its steps there are the same in every pass of the iteration (the bridge's rail motion is
+    zero off the bridge; irregularity and external inputs do not change between passes). Mode
+    1 steps from rest and saves each car's state at its start step into ``saved`` (n_inst,
+    n_cars, :func:`car_state_size`); mode 2 resumes every car from there, leaving the earlier
+    steps' rail loads and car-body histories as the saving pass wrote them. None (mode 0):
+    every step from rest.
 
     ``ext_rail`` (n_inst, n_max, n_wheelsets, 3, NC): rail motion added to every wheelset's
     inputs (:attr:`.external.ExternalLoads.rail_motion`); ``car_force`` (n_inst, n_max, n_cars,
@@ -126,6 +135,11 @@ def vehicle_pass(
         dummy = (lambda shape: np.zeros(shape) if isinstance(q, np.ndarray) else ti.ndarray(q.dtype, shape=shape))  # noqa: E731
         ext_rail = dummy((1, 1, 1, 1, 1)) if not has_rail else ext_rail
         car_force = dummy((1, 1, 1, 1)) if not has_force else car_force
+    if resume is None:
+        start = np.zeros((1, 1), dtype=np.int32) if isinstance(q, np.ndarray) else ti.ndarray(ti.i32, shape=(1, 1))
+        saved = np.zeros((1, 1, 1)) if isinstance(q, np.ndarray) else ti.ndarray(q.dtype, shape=(1, 1, 1))
+        resume = (start, saved, 0)
+    start, saved, mode = resume
     if in_registers:
         _vehicle_pass(
             active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx, rail[0], rail[1],
@@ -134,7 +148,7 @@ def vehicle_pass(
             mats["Kp"], mats["Cp"], mats["Mp"], mats["Dk"], mats["Dc"],
             mats["Ek"], mats["Ec"], mats["Ea"], mats["static_load"], mats["body_acc"],
             x_front0, dt, force, body_hist_slot, body_hist, body_max,
-            ext_rail, car_force, mats["Fa"], mats["Fy"],
+            ext_rail, car_force, mats["Fa"], mats["Fy"], start, saved, int(mode),
             int(mats["A"].shape[1]), int(mats["Kp"].shape[2]), has_rail, has_force,
         )
     else:
@@ -146,11 +160,21 @@ def vehicle_pass(
             mats["body_acc_ptr"], mats["body_acc_col"], mats["body_acc_val"], mats["Y"], mats["static_load"],
             mats["roll_scale"], x_front0, dt, force, body_hist_slot, body_hist, body_max,
             mats["A"], flange_par, flange_dof, flange_hist,
-            ext_rail, car_force, mats["Fa_ptr"], mats["Fa_col"], mats["Fa_val"], mats["Fy"],
+            ext_rail, car_force, mats["Fa_ptr"], mats["Fa_col"], mats["Fa_val"], mats["Fy"], start, saved, int(mode),
             int(mats["W"].shape[1]), int(mats["Z"].shape[1]), int(mats["A_b0"].shape[1]), pattern("R"), pattern("Z"),
             nc, int(max_wheels), bool(has_flange),
             has_rail, has_force,
         )
+
+
+def car_state_size(mats: dict, in_registers: bool) -> int:
+    """The numbers of a car's state that :func:`vehicle_pass` saves to resume from (``resume``):
+    in registers x, x', x'' and the car-body peaks (3); otherwise also the rail inputs u, u',
+    u'' of the last step (the flange contact's predictor reads them) and 6 peaks."""
+    nf = int(mats["A"].shape[1])
+    if in_registers:
+        return 3 * nf + 3
+    return 3 * nf + 3 * int(mats["Kp"].shape[2]) + 6
 
 
 def _row_pattern(ptr, col) -> tuple:
@@ -365,7 +389,7 @@ def _vehicle_pass(
     static_load: nd, body_acc: nd,
     x_front0: ti.f64, dt: ti.f64,
     force: nd, body_hist_slot: nd, body_hist: nd, body_max: nd,
-    ext_rail: nd, car_force: nd, Fa: nd, Fy: nd,
+    ext_rail: nd, car_force: nd, Fa: nd, Fy: nd, start: nd, saved: nd, mode: ti.i32,
     NF: ti.template(), NU: ti.template(), RM: ti.template(), CF: ti.template(),
 ):
     n_inst = active.shape[0]
@@ -408,7 +432,23 @@ def _vehicle_pass(
             v = ti.Vector([0.0 for _ in range(NF)])
             acc = ti.Vector([0.0 for _ in range(NF)])
             peak = ti.Vector([0.0 for _ in range(3)])
-            for n in range(n_steps[i]):
+            n0 = 0
+            if mode == 2:  # resume where the car reaches the bridge (vehicle_pass: ``resume``)
+                n0 = start[i, c]
+                for a in ti.static(range(NF)):
+                    x[a] = saved[i, c, a]
+                    v[a] = saved[i, c, NF + a]
+                    acc[a] = saved[i, c, 2 * NF + a]
+                for k in ti.static(range(3)):
+                    peak[k] = saved[i, c, 3 * NF + k]
+            for n in range(n0, n_steps[i]):
+                if mode == 1 and n == start[i, c]:
+                    for a in ti.static(range(NF)):
+                        saved[i, c, a] = x[a]
+                        saved[i, c, NF + a] = v[a]
+                        saved[i, c, 2 * NF + a] = acc[a]
+                    for k in ti.static(range(3)):
+                        saved[i, c, 3 * NF + k] = peak[k]
                 U = ti.Vector([0.0 for _ in range(NU)])
                 Ud = ti.Vector([0.0 for _ in range(NU)])
                 Udd = ti.Vector([0.0 for _ in range(NU)])
@@ -568,26 +608,26 @@ MODE_LANES = 8
 def _integrate_modes(rec: ti.template(), two_zeta_omega: ti.template(), omega2: ti.template(), load: ti.template(),
                      q: ti.template(), qd: ti.template(), qdd: ti.template(), i, base, n_steps_i, L: ti.template()):
     """Modes base .. base + L − 1 of instance i over its steps (:func:`modal_integrate`)."""
-    R = ti.Matrix([[rec[base + l, k] for k in range(8)] for l in range(L)])
-    c2 = ti.Vector([two_zeta_omega[base + l] for l in range(L)])
-    k2 = ti.Vector([omega2[base + l] for l in range(L)])
+    R = ti.Matrix([[rec[base + lane, k] for k in range(8)] for lane in range(L)])
+    c2 = ti.Vector([two_zeta_omega[base + lane] for lane in range(L)])
+    k2 = ti.Vector([omega2[base + lane] for lane in range(L)])
     qm = ti.Vector([0.0 for _ in range(L)])
     vm = ti.Vector([0.0 for _ in range(L)])
-    f0 = ti.Vector([load[i, 0, base + l] for l in range(L)])
-    for l in ti.static(range(L)):
-        q[i, 0, base + l] = 0.0
-        qd[i, 0, base + l] = 0.0
-        qdd[i, 0, base + l] = f0[l]
+    f0 = ti.Vector([load[i, 0, base + lane] for lane in range(L)])
+    for lane in ti.static(range(L)):
+        q[i, 0, base + lane] = 0.0
+        qd[i, 0, base + lane] = 0.0
+        qdd[i, 0, base + lane] = f0[lane]
     for n in range(1, n_steps_i):
-        f1 = ti.Vector([load[i, n, base + l] for l in range(L)])
-        for l in ti.static(range(L)):
-            qn = R[l, 0] * qm[l] + R[l, 1] * vm[l] + R[l, 2] * f0[l] + R[l, 3] * f1[l]
-            vn = R[l, 4] * qm[l] + R[l, 5] * vm[l] + R[l, 6] * f0[l] + R[l, 7] * f1[l]
-            q[i, n, base + l] = qn
-            qd[i, n, base + l] = vn
-            qdd[i, n, base + l] = f1[l] - c2[l] * vn - k2[l] * qn
-            qm[l] = qn
-            vm[l] = vn
+        f1 = ti.Vector([load[i, n, base + lane] for lane in range(L)])
+        for lane in ti.static(range(L)):
+            qn = R[lane, 0] * qm[lane] + R[lane, 1] * vm[lane] + R[lane, 2] * f0[lane] + R[lane, 3] * f1[lane]
+            vn = R[lane, 4] * qm[lane] + R[lane, 5] * vm[lane] + R[lane, 6] * f0[lane] + R[lane, 7] * f1[lane]
+            q[i, n, base + lane] = qn
+            qd[i, n, base + lane] = vn
+            qdd[i, n, base + lane] = f1[lane] - c2[lane] * vn - k2[lane] * qn
+            qm[lane] = qn
+            vm[lane] = vn
         f0 = f1
 
 
@@ -774,7 +814,7 @@ def _vehicle_pass_local(
     x_front0: ti.f64, dt: ti.f64,
     force: nd, body_hist_slot: nd, body_hist: nd, body_max: nd,
     A: nd, flange_par: nd, flange_dof: nd, flange_hist: nd,
-    ext_rail: nd, car_force: nd, Fa_ptr: nd, Fa_col: nd, Fa_val: nd, Fy: nd,
+    ext_rail: nd, car_force: nd, Fa_ptr: nd, Fa_col: nd, Fa_val: nd, Fy: nd, start: nd, saved: nd, mode: ti.i32,
     NF: ti.template(), NU: ti.template(), N0: ti.template(), RP: ti.template(), ZP: ti.template(),
     NC: ti.template(), NW: ti.template(),
     FL: ti.template(), RM: ti.template(), CF: ti.template(),
@@ -814,7 +854,20 @@ def _vehicle_pass_local(
             xnew = ti.Vector([0.0 for _ in range(NF)])
             rhs = ti.Vector([0.0 for _ in range(NF)])
             peak = ti.Vector([0.0 for _ in range(6)])
-            for n in range(n_steps[i]):
+            NS = ti.static(3 * NF + 3 * NU)  # x, x', x'' and the last step's u, u', u'' (the flange's predictor)
+            n0 = 0
+            if mode == 2:  # resume where the car reaches the bridge (vehicle_pass: ``resume``)
+                n0 = start[i, c]
+                for a in ti.static(range(NS)):
+                    s[a] = saved[i, c, a]
+                for k in ti.static(range(6)):
+                    peak[k] = saved[i, c, NS + k]
+            for n in range(n0, n_steps[i]):
+                if mode == 1 and n == start[i, c]:
+                    for a in ti.static(range(NS)):
+                        saved[i, c, a] = s[a]
+                    for k in ti.static(range(6)):
+                        saved[i, c, NS + k] = peak[k]
                 fl = ti.Vector([0.0 for _ in range(NW)])
                 if ti.static(FL):
                     kf = flange_par[t, 0]
@@ -1047,31 +1100,31 @@ def _impedance_modes(rec: ti.template(), two_zeta_omega: ti.template(), omega2: 
                      impedance: ti.template(), stride, load: ti.template(), load_new: ti.template(), i, base, n_steps_i,
                      L: ti.template()):
     """Modes base .. base + L − 1 of instance i over its steps (:func:`impedance_update`)."""
-    R = ti.Matrix([[rec[base + l, k] for k in range(8)] for l in range(L)])
-    c2 = ti.Vector([two_zeta_omega[base + l] for l in range(L)])
-    k2 = ti.Vector([omega2[base + l] for l in range(L)])
+    R = ti.Matrix([[rec[base + lane, k] for k in range(8)] for lane in range(L)])
+    c2 = ti.Vector([two_zeta_omega[base + lane] for lane in range(L)])
+    k2 = ti.Vector([omega2[base + lane] for lane in range(L)])
     qm = ti.Vector([0.0 for _ in range(L)])
     vm = ti.Vector([0.0 for _ in range(L)])
     d_prev = ti.Vector([0.0 for _ in range(L)])
-    for l in ti.static(range(L)):
-        m = base + l
-        d_prev[l] = (load_new[i, 0, m] - load[i, 0, m]) / (1.0 - impedance[i, 0, m, 2])
-        load[i, 0, m] = load[i, 0, m] + d_prev[l]  # not += (atomic)
+    for lane in ti.static(range(L)):
+        m = base + lane
+        d_prev[lane] = (load_new[i, 0, m] - load[i, 0, m]) / (1.0 - impedance[i, 0, m, 2])
+        load[i, 0, m] = load[i, 0, m] + d_prev[lane]  # not += (atomic)
     for n in range(1, n_steps_i):
         j = n // stride
-        for l in ti.static(range(L)):
-            m = base + l
+        for lane in ti.static(range(L)):
+            m = base + lane
             dk = impedance[i, j, m, 0]
             dc = impedance[i, j, m, 1]
             dm = impedance[i, j, m, 2]
-            aq = R[l, 0] * qm[l] + R[l, 1] * vm[l] + R[l, 2] * d_prev[l]
-            av = R[l, 4] * qm[l] + R[l, 5] * vm[l] + R[l, 6] * d_prev[l]
-            coef = 1.0 - dk * R[l, 3] - dc * R[l, 7] - dm * (1.0 - c2[l] * R[l, 7] - k2[l] * R[l, 3])
-            rhs = load_new[i, n, m] - load[i, n, m] + dk * aq + dc * av - dm * (c2[l] * av + k2[l] * aq)
+            aq = R[lane, 0] * qm[lane] + R[lane, 1] * vm[lane] + R[lane, 2] * d_prev[lane]
+            av = R[lane, 4] * qm[lane] + R[lane, 5] * vm[lane] + R[lane, 6] * d_prev[lane]
+            coef = 1.0 - dk * R[lane, 3] - dc * R[lane, 7] - dm * (1.0 - c2[lane] * R[lane, 7] - k2[lane] * R[lane, 3])
+            rhs = load_new[i, n, m] - load[i, n, m] + dk * aq + dc * av - dm * (c2[lane] * av + k2[lane] * aq)
             d = rhs / coef
-            qm[l] = aq + R[l, 3] * d
-            vm[l] = av + R[l, 7] * d
-            d_prev[l] = d
+            qm[lane] = aq + R[lane, 3] * d
+            vm[lane] = av + R[lane, 7] * d
+            d_prev[lane] = d
             load[i, n, m] = load[i, n, m] + d
 
 
