@@ -65,6 +65,24 @@ def _segment(seg_x0: ti.template(), seg_x1: ti.template(), x):
 
 
 @ti.func
+def _segment_from(seg_x0: ti.template(), seg_x1: ti.template(), x, hint):
+    """:func:`_segment` given ``hint``, the segment of a wheelset ahead: where x lies on the
+    rail below the hint's next segment, the largest s ≤ hint with seg_x0[s] ≤ x, walked down
+    from the hint (a train's wheelsets are a few segments apart, against seven steps of the
+    binary search); otherwise, or without a hint (-1), the binary search. The same segment
+    as :func:`_segment` for any x and hint."""
+    n = seg_x0.shape[0]
+    s = -1
+    if hint >= 0 and x >= seg_x0[0] and x <= seg_x1[n - 1] and (hint == n - 1 or x < seg_x0[ti.min(hint + 1, n - 1)]):
+        s = hint
+        while seg_x0[s] > x:
+            s -= 1
+    else:
+        s = _segment(seg_x0, seg_x1, x)
+    return s
+
+
+@ti.func
 def _profile(irr: ti.template(), p, ch, x0, dx, x, d: ti.template()):
     """Irregularity channel ``ch`` (derivative order d) at x by linear interpolation; zero off
     the grid."""
@@ -305,7 +323,7 @@ def rail_motion(
                 if k < 0 or k >= n_window:
                     continue
                 x = x_front0 + V * n * dt - wheel_offset[w]
-                s = _segment(seg_x0, seg_x1, x)
+                s = _segment_from(seg_x0, seg_x1, x, s_last)  # s_last: the last wheelset's on the rail
                 R = ti.Matrix([[0.0, 0.0, 0.0] for _ in range(NC)])
                 if s >= 0:
                     if s != s_last:
@@ -564,15 +582,17 @@ def _modal_load(
             acc = ti.Vector([0.0 for _ in range(MB)])
             V = speed[i]
             s_cur = -1
+            hint = -1  # the last segment a wheelset was on
             G = ti.Matrix([[0.0, 0.0, 0.0, 0.0] for _ in range(NCOMP)])
             for w in range(n_wheels + 1):  # the last turn (no wheelset) closes the last segment
                 s = -1
                 xl = 0.0
                 if w < n_wheels:
                     x = x_front0 + V * n * dt - wheel_offset[w]
-                    s = _segment(seg_x0, seg_x1, x)
+                    s = _segment_from(seg_x0, seg_x1, x, hint)
                     if s >= 0:
                         xl = x - seg_x0[s]
+                        hint = s
                 if s != s_cur:
                     if s_cur >= 0:
                         for m in range(base, mid):
