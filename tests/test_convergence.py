@@ -82,9 +82,10 @@ def test_an_instance_that_runs_out_of_iterations_is_flagged(runs):
     assert not res.converged.any()
     assert np.all(res.iterations == 1)
     assert np.all(res.residual > DEFAULT_TOLERANCE)
-    # every part is reported; the first pass changes the deck from rest: a change of 1
+    # every part is reported; the first iteration's deck change is measured from the deck
+    # under the rigid pass's loads (a real change, not 1: the change from rest)
     assert res.residual_parts.shape == (len(SPEEDS_KMH), 5)
-    np.testing.assert_allclose(res.residual_parts[:, 3:], 1.0)
+    assert np.all(res.residual_parts[:, 3:] > 0.0) and np.all(res.residual_parts[:, 3:] < 1.0)
 
 
 def test_static_load_does_not_dilute_the_force_residual():

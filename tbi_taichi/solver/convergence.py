@@ -8,7 +8,9 @@ checks read by more than the tolerance:
   the static loads in it, as before, is dominated by the static vertical load: at 1e-4 it
   let the deck's lateral peaks still move by 2 % between iterations;
 - the deck response at the output points (displacement and acceleration, each direction):
-  max_n |Δu| / max_n |u|, the change of the very histories whose peaks are checked.
+  max_n |Δu| / max_n |u|, the change of the very histories whose peaks are checked: the deck
+  under the modal loads of this iteration's vehicle pass against the deck under the last
+  iteration's (:func:`.interhistory.solve_batch`).
 
 A group whose dynamic part is negligible (below 1e-9 of the RMS static vertical load, or of
 the other direction's deck peak: a track on the girder axis with vertical irregularity only

@@ -407,8 +407,10 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         if "modal_force" in ext_dev:
             K.add_history(active, d_nsteps, target, ext_dev["modal_force"])
 
-    def bridge_pass():
-        K.modal_integrate(active, d_nsteps, rec, tzo, om2, load, q, qd, qdd)
+    def bridge_pass(source):
+        """The modes under ``source`` and the deck's histories at the output points from them,
+        with their change from the last deck pass (``deck_delta``, ``peak``)."""
+        K.modal_integrate(active, d_nsteps, rec, tzo, om2, source, q, qd, qdd)
         K.deck_change(active, d_nsteps, q, qdd, shapes, disp, acc, deck_delta, peak)
 
     def load_step() -> np.ndarray:
@@ -425,6 +427,9 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     if bridge.n_modes:
         converged[:] = False
         modal_loads(load)
+        # the deck under the rigid pass's loads (the first bridge input): what the first
+        # iteration's deck change is measured from, and the modes the first vehicle pass reads
+        bridge_pass(load)
         if req.acceleration == "impedance":
             impedance = arr.zeros((n_inst, (n_alloc + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3))
             K.rail_impedance(active, d_speed, d_nsteps, d_group, seg["seg_x0"], seg["seg_x1"], seg["seg_mode"],
@@ -436,12 +441,20 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
                 K.impedance_update(active, d_nsteps, rec, tzo, om2, impedance, IMPEDANCE_STRIDE, load, load_new)
             else:
                 K.relaxed_update(active, d_nsteps, req.relaxation, load, load_new)
+        # Each iteration: the cars over the bridge moving under its input x (the modes of x
+        # in q), their modal loads g, and the deck under g, whose change from the last
+        # iteration's is tested with the rail loads' own. The deck outputs are those of the
+        # final loads g, so the test measures the very histories the checks read, in the
+        # iteration that produced them (measured on the deck under x, as before, it reported
+        # each change one vehicle pass late).
         for k in range(1, req.max_iterations + 1):
-            bridge_pass()
-            deck = deck_residuals(arr.get(deck_delta), arr.get(peak))
+            if k > 1:  # the modes under this iteration's input (the first's: the rigid pass's loads)
+                K.modal_integrate(active, d_nsteps, rec, tzo, om2, load, q, qd, qdd)
             vehicle()
-            r = residuals(load_step(), deck)
+            r_load = load_step()
             modal_loads(load_new)
+            bridge_pass(load_new)
+            r = residuals(r_load, deck_residuals(arr.get(deck_delta), arr.get(peak)))
             running = active_np.astype(bool)
             iterations[running] = k
             residual[running] = r[running]
@@ -455,10 +468,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             # the next bridge input from this pass's modal loads (and, accelerated, the last ones)
             active = arr.put(active_np, integer=True)
             update()
-        # the deck outputs from the final loads: the modal loads of the last vehicle pass
-        active = arr.put(np.ones(n_inst, dtype=np.int32), integer=True)
-        K.relaxed_update(active, d_nsteps, 1.0, load, load_new)
-        bridge_pass()
+        # the deck outputs are the last deck pass's: the final loads' of every instance
     else:
         K.deck_change(active, d_nsteps, q, qdd, shapes, disp, acc, deck_delta, peak)
     if "deck_motion" in ext_dev:
