@@ -484,11 +484,13 @@ def passes_per_iteration(k: float, resumed: float = 1.0) -> dict:
     """How many times each pass runs over an instance that takes k iterations
     (interhistory.solve_batch): the rigid-bridge vehicle pass and one a loop iteration, those
     over the fraction ``resumed`` of the steps (each car from where it reaches the bridge); the rail
-    motion under the wheelsets before every vehicle pass but the rigid bridge's; a bridge
-    pass a loop iteration and the final one; an update between iterations; the final relaxed
-    update once; the rail impedance once a batch."""
-    return {"vehicle": 1 + k * resumed, "rail_motion": k, "modal_load": k + 1, "force_change": k + 1, "modal_integrate": k + 1,
-            "deck_change": k + 1, "impedance_update": max(k - 1, 0), "relaxed_update": 1, "rail_impedance": 1}
+    motion under the wheelsets before every vehicle pass but the rigid bridge's; the modes
+    under the rigid pass's loads, then in every iteration under its vehicle pass's loads (the
+    deck's, with its deck change) and, from the second, under its input (2k modal
+    integrations, k + 1 deck changes); an update between iterations (the impedance step); the
+    rail impedance once a batch."""
+    return {"vehicle": 1 + k * resumed, "rail_motion": k, "modal_load": k + 1, "force_change": k + 1, "modal_integrate": 2 * k,
+            "deck_change": k + 1, "impedance_update": max(k - 1, 0), "relaxed_update": 0, "rail_impedance": 1}
 
 
 def total(d: dict) -> dict:
@@ -527,7 +529,7 @@ def print_counts(label: str, pt, occ, n_points, kept, rate_src: list[tuple[str, 
     print("per instance-step, one execution of each pass (rail_impedance: once a batch, one step in 8)")
     print(table(["pass", "flops", "B shared", "B state", "B io"], it_rows, ["{}", "{:,.0f}", "{:,.0f}", "{:,.0f}", "{:,.0f}"]))
     # an iteration's vehicle pass resumes every car where it reaches the bridge
-    per_iter = {k: occ["resumed"] * veh[k] + br["rail_motion"][k] + br["modal_load"][k] + br["force_change"][k] + br["modal_integrate"][k]
+    per_iter = {k: occ["resumed"] * veh[k] + br["rail_motion"][k] + br["modal_load"][k] + br["force_change"][k] + 2 * br["modal_integrate"][k]
                 + br["deck_change"][k] + br["impedance_update"][k] for k in veh}
     print(f"one iteration (rail motion, vehicle pass, modal loads, force change, bridge pass, update) per instance-step: "
           f"{per_iter['flops']:,.0f} flops, {nbytes(per_iter):,.0f} B ({per_iter['io']:,.0f} B io); "
