@@ -511,14 +511,20 @@ def sperling_per_car(acc: xr.DataArray, definition: dict, time_step: float, attr
     n_window = int(round(definition["window_s"] * fs))
     template = acc.isel(time=0, drop=True)
     out = np.full(template.shape, np.nan)
-    for index in np.ndindex(template.shape):
-        row = rs.trim_nan_tail(acc.values[index])
-        at = {d: template[d].values[i] for d, i in zip(template.dims, index, strict=True) if d in template.coords}
+    values = acc.values
+    labels = {d: template[d].values for d in template.dims if d in template.coords}
+    indices = list(np.ndindex(template.shape))
+    rows, parts = [], []
+    for index in indices:
+        row = rs.trim_nan_tail(values[index])
+        at = {d: labels[d][i] for d, i in zip(template.dims, index, strict=True) if d in labels}
         passage = None
         if attrs is not None and "car" in at and "speed" in at:
             times = car_passage(attrs, int(at["car"]), float(at["speed"]) / 3.6)
             passage = None if times is None else (int(round(times[0] * fs)), int(round(times[1] * fs)))
-        w = rs.sperling_of_record(row, fs, definition, part=passage_slice(row.size, n_window, passage))
+        rows.append(row)
+        parts.append(passage_slice(row.size, n_window, passage))
+    for index, w in zip(indices, rs.sperling_of_records(rows, fs, definition, parts), strict=True):
         out[index] = float(w.max()) if w.size else np.nan
     return xr.DataArray(out, dims=template.dims, coords=template.coords)
 

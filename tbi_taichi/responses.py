@@ -9,6 +9,7 @@ them in. SI units throughout (m/s², N, s, m, Hz).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -32,6 +33,7 @@ __all__ = [
     "sperling_weighting",
     "sperling_index",
     "sperling_of_record",
+    "sperling_of_records",
     "en12299_analog",
     "en12299_sos",
     "analog_magnitude",
@@ -204,13 +206,15 @@ def apply_sos_zero_phase(sos: np.ndarray, x: np.ndarray, blocks_dc: bool = False
     larger than the record's own peaks (seen on the bundled example's car-body records).
     """
     x = np.asarray(x, dtype=float)
-    if x.size < 2:
+    n = x.shape[-1] if x.ndim else x.size
+    if n < 2:
         return x.copy()
     sos = np.atleast_2d(sos)
     radius = max(float(np.max(np.abs(np.roots(section[3:])), initial=0.0)) for section in sos)
     memory = 6.0 / -np.log(radius) if 0.0 < radius < 1.0 else 0.0
-    padlen = min(max(3 * (2 * sos.shape[0] + 1), int(np.ceil(memory))), x.size - 1)
-    return _sps().sosfiltfilt(sos, x, padtype="even" if blocks_dc else "odd", padlen=padlen)
+    padlen = min(max(3 * (2 * sos.shape[0] + 1), int(np.ceil(memory))), n - 1)
+    # rows of a 2-D x (records of one length) are filtered each as alone, in one call
+    return _sps().sosfiltfilt(sos, x, padtype="even" if blocks_dc else "odd", padlen=padlen, axis=-1)
 
 
 def analog_magnitude(b: np.ndarray, a: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -479,18 +483,54 @@ def sperling_of_record(acc: np.ndarray, fs: float, definition: Mapping, part: sl
     The band-pass acts on the whole record, before it is cut into windows, so that no window
     starts a filter from rest.
     """
-    acc = np.asarray(acc, dtype=float)
-    band = definition.get("bandpass_hz")
-    if band is not None and acc.size:
-        low, high = band
-        order = int(definition["filter_order"])
-        if definition["phase"] == "zero":
-            acc = apply_sos_zero_phase(zero_phase_bandpass_sos(low, high, fs, order), acc, blocks_dc=True)
-        else:
-            acc = apply_sos(bandpass_sos(low, high, fs, order), acc)
+    acc = _sperling_band_limited(np.asarray(acc, dtype=float), fs, definition)
     if part is not None:
         acc = acc[part]
     return sperling_index(acc, fs, definition["segments"], definition["constant"], definition["window_s"])
+
+
+def sperling_of_records(records: Sequence[np.ndarray], fs: float, definition: Mapping,
+                        parts: Sequence[slice | None]) -> list[np.ndarray]:
+    """:func:`sperling_of_record` of each record with its ``part``, the same values: the records
+    of one length (the cars of one crossing) are band-limited in one call of the filter, row
+    by row as each alone, rather than in a call each (a run has one record per car and
+    instance, 1312 at 41 speeds)."""
+    records = [np.asarray(r, dtype=float) for r in records]
+    out: list[np.ndarray] = [np.empty(0)] * len(records)
+    by_length: dict[int, list[int]] = {}
+    for k, r in enumerate(records):
+        by_length.setdefault(r.size, []).append(k)
+    for group in by_length.values():
+        rows = _sperling_band_limited(np.stack([records[k] for k in group]), fs, definition)
+        for k, row in zip(group, rows, strict=True):
+            part = parts[k]
+            out[k] = sperling_index(row if part is None else row[part], fs, definition["segments"],
+                                    definition["constant"], definition["window_s"])
+    return out
+
+
+def _sperling_band_limited(acc: np.ndarray, fs: float, definition: Mapping) -> np.ndarray:
+    """A record (or records of one length, over the last axis) band-limited as a Sperling
+    definition asks, where it gives ``bandpass_hz``."""
+    band = definition.get("bandpass_hz")
+    if band is None or not acc.shape[-1]:
+        return acc
+    low, high = band
+    sos = _sperling_band(float(low), float(high), float(fs), int(definition["filter_order"]), definition["phase"])
+    if definition["phase"] == "zero":
+        return apply_sos_zero_phase(sos, acc, blocks_dc=True)
+    return apply_sos(sos, acc)
+
+
+@lru_cache(maxsize=32)
+def _sperling_band(low_hz: float, high_hz: float, fs: float, order: int, phase: str) -> np.ndarray:
+    """The band-pass of a Sperling definition, designed once per edges, rate, order and phase:
+    a run asks for it for every car of every instance (1312 times at 41 speeds, about 1 ms a
+    design). Every caller shares the array: it is read, never written (scipy's filters take no
+    read-only array, so it is not marked so)."""
+    if phase == "zero":
+        return zero_phase_bandpass_sos(low_hz, high_hz, fs, order)
+    return bandpass_sos(low_hz, high_hz, fs, order)
 
 
 # --------------------------------------------------------------------------- EN 12299 comfort

@@ -256,3 +256,21 @@ def test_vehicle_clauses_keep_every_car_and_wheelset_while_solving_for_the_passa
     assert results_plan(cfg, en1990).cars == [0]
     cfg.analysis.codes = ["GBT5599-2019"]  # its window peaks read every wheelset's history
     assert results_plan(cfg, _plan(["GBT5599-2019"])).wheelsets == list(range(12))
+
+
+def test_sperling_of_records_is_sperling_of_each_record_bit_for_bit():
+    # The run's path (assessment.sperling_per_car) band-limits the records of one length
+    # together; each record's W must be the one-record path's to the last bit (the filter runs
+    # row by row), for records of several lengths, with and without a part, and empty.
+    d = load_code("GBT5599-2019").definitions["sperling_vertical"]
+    rng = np.random.default_rng(5)
+    records = [rng.standard_normal(n) for n in (6000, 6000, 4100, 6000, 0, 4100)]
+    parts = [slice(500, 5500), None, slice(0, 2500), slice(1000, 6000), None, None]
+    got = rs.sperling_of_records(records, FS, d, parts)
+    for r, part, w in zip(records, parts, got, strict=True):
+        want = rs.sperling_of_record(r, FS, d, part=part)
+        assert w.shape == want.shape and w.tobytes() == want.tobytes()
+    # designed once: the same array each time, the one zero_phase_bandpass_sos designs
+    key = (*map(float, d["bandpass_hz"]), FS, int(d["filter_order"]), d["phase"])
+    assert rs._sperling_band(*key) is rs._sperling_band(*key)
+    np.testing.assert_array_equal(rs._sperling_band(*key), rs.zero_phase_bandpass_sos(*key[:2], FS, key[3]))
