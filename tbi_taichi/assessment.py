@@ -678,7 +678,7 @@ def chunk_dataset(cfg, models: Models, chunk: list[Instance], result: BatchResul
     samples = sorted({i.sample_index for i in chunk})
     at_speed, at_sample = {v: k for k, v in enumerate(speeds)}, {m: k for k, m in enumerate(samples)}
     local = [replace(i, speed_index=at_speed[i.speed_index], sample_index=at_sample[i.sample_index]) for i in chunk]
-    instances, merged = merge_chunks([(local, result)])
+    instances, merged = merge_chunks([(local, result)], reuse=True)  # the result is read here only
     bridge = models.bridges[chunk[0].variant_index]
     attrs = run_attrs(cfg, models)
     attrs.update(backend=_backend_name(backend), n_modes_used=int(merged["n_modes_used"]),

@@ -30,16 +30,57 @@ WHEELS = ("left", "right")
 LATERAL_MAXIMA = ("lateral_force_max", "derailment_max", "wheelset_lateral_max")
 
 
-def _grid(values: np.ndarray, instances: list[Instance], n_speeds: int, n_samples: int) -> np.ndarray:
-    """Scatter per-instance values (first axis) onto a (speed, sample, ...) grid."""
+def _grid(values: np.ndarray, instances: list[Instance], n_speeds: int, n_samples: int,
+          order: tuple[int, int] | None = None) -> np.ndarray:
+    """Scatter per-instance values (first axis) onto a (speed, sample, ...) grid of floats, NaN
+    where no instance is. ``order`` (:func:`_grid_order`): the instances are every cell of the
+    grid in that order, so that the grid is a view of the values reshaped, float values not
+    copied (a copy of a chunk's histories is fresh memory: seconds of system time at 41 speeds)."""
+    if order is not None and values.shape[0] == n_speeds * n_samples:
+        grid = values.astype(float, copy=False).reshape((n_speeds, n_samples) + values.shape[1:])
+        return grid[::order[0], ::order[1]]
     out = np.full((n_speeds, n_samples) + values.shape[1:], np.nan)
     for inst, v in zip(instances, values, strict=False):
         out[inst.speed_index, inst.sample_index] = v
     return out
 
 
-def merge_chunks(parts: list[tuple[list[Instance], BatchResult]]) -> tuple[list[Instance], dict]:
-    """Concatenate chunk results along the instance axis (histories padded with NaN)."""
+def _nan_past_ends(a: np.ndarray, n_steps: np.ndarray, time_axis: int, n_max: int) -> np.ndarray:
+    """``a`` (instances first) up to ``n_max`` steps on ``time_axis``, NaN written in place past
+    each instance's own ``n_steps``: the view :func:`merge_chunks` copies, without the copy."""
+    index = [slice(None)] * a.ndim
+    index[time_axis] = slice(0, n_max)
+    out = a[tuple(index)]
+    for k, n in enumerate(n_steps):
+        tail = [k] + [slice(None)] * (a.ndim - 1)
+        tail[time_axis] = slice(int(n), n_max)
+        out[tuple(tail)] = np.nan
+    return out
+
+
+def _grid_order(instances: list[Instance], n_speeds: int, n_samples: int) -> tuple[int, int] | None:
+    """(1 or -1, 1 or -1) where the instances are every cell of the (speed, sample) grid,
+    speed-major, speeds and samples each ascending (1) or descending (-1), as a chunk's are
+    (:func:`~tbi_taichi.assessment.plan_chunks` orders them fastest first); else ``None``."""
+    if len(instances) != n_speeds * n_samples:
+        return None
+    speed = np.array([inst.speed_index for inst in instances]).reshape(n_speeds, n_samples)
+    sample = np.array([inst.sample_index for inst in instances]).reshape(n_speeds, n_samples)
+    for s in (1, -1):
+        for m in (1, -1):
+            if (speed == np.arange(n_speeds)[::s, None]).all() and (sample == np.arange(n_samples)[None, ::m]).all():
+                return s, m
+    return None
+
+
+def merge_chunks(parts: list[tuple[list[Instance], BatchResult]], *, reuse: bool = False) -> tuple[list[Instance], dict]:
+    """Concatenate chunk results along the instance axis (histories padded with NaN).
+
+    ``reuse``: the histories of a single part are this call's to change (the solver's result of
+    one chunk, which nothing reads after, as :func:`~tbi_taichi.assessment.chunk_dataset` has
+    it): they are NaN-filled past each instance's end in place and taken as they are, not
+    copied into new arrays (fresh memory, about 8 s of system time a GB on this project's VMs).
+    """
     instances = [inst for chunk, _ in parts for inst in chunk]
     n_max = max(int(r.n_steps.max()) for _, r in parts)
     merged: dict = {}
@@ -85,6 +126,9 @@ def merge_chunks(parts: list[tuple[list[Instance], BatchResult]]) -> tuple[list[
         arrays = [getattr(r, name) for _, r in parts]
         if any(a is None for a in arrays):
             merged[name] = None
+            continue
+        if reuse and len(arrays) == 1 and arrays[0].shape[time_axis] >= n_max and arrays[0].flags.writeable:
+            merged[name] = _nan_past_ends(arrays[0], parts[0][1].n_steps, time_axis, n_max)
             continue
         # one array for every chunk, NaN after each instance's own end: each instance's record
         # is copied once into it (not copied, padded and concatenated: three copies of the
@@ -301,7 +345,8 @@ def build_dataset(
         return concat_variants(parts, [float(v["scour_level"]) for v in variants],
                                [v["frequency_hz"] for v in variants], [v["kind"] for v in variants])
     S, M = len(speeds_kmh), n_samples
-    g = lambda a: _grid(np.asarray(a), instances, S, M)  # noqa: E731
+    order = _grid_order(instances, S, M)
+    g = lambda a: _grid(np.asarray(a), instances, S, M, order)  # noqa: E731
     coords = {
         "speed": ("speed", np.asarray(speeds_kmh, float), {"units": "km/h", "long_name": "train speed"}),
         "sample": ("sample", np.arange(M) if sample_labels is None else np.asarray(sample_labels, np.int64),
@@ -596,17 +641,40 @@ class DamagedResults(ValueError):
     """A results file whose data do not match the checksum written with them."""
 
 
-def _variable_bytes(da: xr.DataArray) -> bytes:
-    """The values of a variable as hashed: strings joined, booleans as bytes, every NaN the one
-    NaN (NetCDF's fill value reads back as NaN whatever NaN was written)."""
+#: elements of a variable hashed at a time (1 MiB of f64): a variable is never copied whole
+HASH_BLOCK = 1 << 17
+
+
+def _c_order_blocks(values: np.ndarray, size: int):
+    """Consecutive parts of ``values`` whose C-order bytes, one after the other, are those of
+    ``values``: along the leading axes until a part holds at most ``size`` elements (a row
+    longer than that in pieces)."""
+    if values.ndim == 0 or values.size <= size:
+        yield values
+    elif values.ndim == 1:
+        for start in range(0, values.size, size):
+            yield values[start:start + size]
+    else:
+        for part in values:
+            yield from _c_order_blocks(part, size)
+
+
+def _hash_variable(h, da: xr.DataArray) -> None:
+    """Feed the values of a variable to ``h`` as hashed: strings joined, booleans as bytes,
+    every NaN the one NaN (NetCDF's fill value reads back as NaN whatever NaN was written).
+    Numbers go in blocks of :data:`HASH_BLOCK` elements, the bytes of the whole in C order:
+    whole-variable copies (NaN replaced, made contiguous, as bytes) of a run's histories are
+    fresh memory, seconds of system time at 41 speeds."""
     values = np.asarray(da.values)
     if values.dtype.kind in "OUS":
-        return "\x1f".join(map(str, values.ravel())).encode("utf-8")
-    if values.dtype.kind == "b":
-        values = values.astype(np.uint8)
-    if values.dtype.kind == "f":
-        values = np.where(np.isnan(values), np.nan, values)
-    return np.ascontiguousarray(values).tobytes()
+        h.update("\x1f".join(map(str, values.ravel())).encode("utf-8"))
+        return
+    for block in _c_order_blocks(values, HASH_BLOCK):
+        if block.dtype.kind == "b":
+            block = block.astype(np.uint8)
+        elif block.dtype.kind == "f":
+            block = np.where(np.isnan(block), np.nan, block)
+        h.update(np.ascontiguousarray(block).data)
 
 
 def data_checksum(ds: xr.Dataset) -> str:
@@ -618,7 +686,7 @@ def data_checksum(ds: xr.Dataset) -> str:
     for name in sorted(map(str, ds.variables)):
         da = ds[name]
         h.update(f"{name}|{','.join(map(str, da.dims))}|{da.shape}|".encode())
-        h.update(_variable_bytes(da))
+        _hash_variable(h, da)
     return h.hexdigest()
 
 

@@ -442,3 +442,83 @@ def test_passage_slice_keeps_whole_windows_within_the_record():
     assert passage_slice(1000, 300, (100, 200)) == slice(0, 300)  # reaches back, not before 0
     assert passage_slice(1000, 300, (100, 900)) == slice(0, 900)  # three windows over the passage
     assert passage_slice(200, 300, (0, 100)) == slice(0, 0)  # shorter than one window: nothing
+
+
+def _copied_dataset(parts, **kw):
+    """The dataset of the copying paths (merge into new arrays, scatter onto a new grid)."""
+    import tbi_taichi.results as results
+
+    grid_order = results._grid_order
+    results._grid_order = lambda *a: None
+    try:
+        return dataset(parts, **kw)
+    finally:
+        results._grid_order = grid_order
+
+
+def test_a_chunk_taken_without_copies_gives_the_same_dataset_bit_for_bit():
+    # chunk_dataset merges its one chunk with reuse (NaN written past each end in place) and the
+    # grid is a view where the instances fill it in order, ascending or descending (plan_chunks
+    # orders a chunk fastest first): every variable the same, bit for bit, as through copies
+    from tbi_taichi.results import _grid_order
+
+    inst = expand_instances([200 / 3.6, 250 / 3.6], 1)
+    for order in (inst, inst[::-1]):
+        copied = _copied_dataset([(order, batch(seed=3))])
+        b = batch(seed=3)
+        instances, merged = merge_chunks([(order, b)], reuse=True)
+        assert merged["carbody_acc"].base is b.carbody_acc  # no copy: NaN past its end in place
+        assert np.isnan(b.carbody_acc[1, :, 40:]).all() and np.isfinite(b.carbody_acc[0]).all()
+        assert _grid_order(instances, 2, 1) == ((1, 1) if order is inst else (-1, 1))
+        reused = build_dataset(
+            instances=instances, merged=merged, speeds_kmh=[200.0, 250.0], n_samples=1,
+            point_labels=["span 1 @ 0.50"], history_cars=[0, 2], history_wheelsets=[0, 3],
+            static_wheel_loads=np.arange(1, 9, dtype=float).reshape(4, 2) * 1e4,
+            attrs={"vehicle_model": "3d", "time_step": 0.01, "max_frequency_hz": 30.0, "span_lengths_m": [31.5]},
+            modes={"frequency_hz": np.array([6.4]), "kind": ["vertical"]})
+        assert list(reused.data_vars) == list(copied.data_vars)
+        for name in copied.variables:
+            x, y = reused[name], copied[name]
+            assert x.dims == y.dims and x.dtype == y.dtype, name
+            assert np.ascontiguousarray(x.values).tobytes() == np.ascontiguousarray(y.values).tobytes(), name
+    # two speeds of two samples each, speeds descending, samples ascending; a gap: no order
+    grid = expand_instances([200 / 3.6, 250 / 3.6], 2)
+    assert _grid_order(sorted(grid, key=lambda i: (-i.speed, i.index)), 2, 2) == (-1, 1)
+    assert _grid_order(grid[:3], 2, 2) is None
+
+
+def test_the_checksum_hashed_in_blocks_is_that_of_the_whole_bytes():
+    # data_checksum feeds the values in blocks (no whole-variable copy): the digest must be the
+    # one of the variable's C-order bytes with every NaN the one NaN, as written before
+    import hashlib
+
+    import xarray as xr
+
+    from tbi_taichi import results
+
+    rng = np.random.default_rng(4)
+    big = rng.normal(size=(3, 2, results.HASH_BLOCK + 7))
+    big[1, 0, 5] = -np.nan  # another NaN's bits
+    ds = xr.Dataset({
+        "big": (("a", "b", "t"), big),
+        "strided": (("t2", "a"), big[0, 0, ::3][:, None].repeat(3, axis=1)[:, ::-1]),  # not contiguous
+        "f32": (("a",), np.array([1.5, np.nan, 2.0], np.float32)),
+        "flag": (("a",), np.array([True, False, True])),
+        "count": (("a",), np.array([1, 2, 3])),
+        "kind": (("a",), np.array(["vertical", "lateral", "torsional"])),
+        "scalar": ((), 2.5),
+    })
+    h = hashlib.sha256()
+    for name in sorted(map(str, ds.variables)):
+        da = ds[name]
+        h.update(f"{name}|{','.join(map(str, da.dims))}|{da.shape}|".encode())
+        values = np.asarray(da.values)
+        if values.dtype.kind in "OUS":
+            h.update("\x1f".join(map(str, values.ravel())).encode("utf-8"))
+            continue
+        if values.dtype.kind == "b":
+            values = values.astype(np.uint8)
+        if values.dtype.kind == "f":
+            values = np.where(np.isnan(values), np.nan, values)
+        h.update(np.ascontiguousarray(values).tobytes())
+    assert results.data_checksum(ds) == h.hexdigest()
