@@ -114,3 +114,26 @@ def test_merged_histories_are_nan_after_each_instance_end_as_before(dtype):
         assert got.dtype == want.dtype and got.shape == want.shape
         np.testing.assert_array_equal(got, want)  # NaN where NaN, every other value exact
     assert merged["deck_disp"].shape[1] == 55
+
+
+def test_part_verdicts_from_the_clause_values_of_the_whole_are_those_of_the_part_itself(case):
+    # _PartVerdicts computes every clause's values per instance once over the whole results
+    # and reads a part's verdicts from them: what the figures and their tables show of each
+    # (value, limit, utilisation, status, where it governs) must be the verdict evaluated on the
+    # part's own histories, as before, for speeds and for (speed, sample) parts
+    from tbi_taichi.checks import evaluate
+    from tbi_taichi.report.figure_data import _keyed, _PartVerdicts
+
+    ds, verdicts, inputs = case
+    ds = ds.drop_vars([n for n in ds.variables if str(n).startswith("clause_")])  # as a one-sample run's
+    ds.attrs.pop("clause_inputs", None)
+    codes = list(dict.fromkeys(v.code for v in verdicts))
+    parts = _PartVerdicts(ds, codes, inputs)
+    assert "clause_utilisation" in parts.ds and "time" not in parts.ds.dims
+    fields = ("status", "value", "limit", "utilisation", "governing")
+    for index in [{"speed": i} for i in range(ds.sizes["speed"])] + [{"speed": 1, "sample": j} for j in range(3)]:
+        own = _keyed(evaluate(ds.isel({d: [i] for d, i in index.items()}), codes, inputs=inputs, **parts.settings))
+        got = parts.at(**index)
+        assert set(got) == set(own)
+        for key, v in own.items():
+            assert {f: getattr(got[key], f) for f in fields} == {f: getattr(v, f) for f in fields}, (index, key)

@@ -83,12 +83,18 @@ class _PartVerdicts:
     a part, each as ``evaluate`` evaluates it (clauses are evaluated one by one, on nothing but
     the results, the code file and the inputs). :meth:`prefetch` evaluates many parts at once,
     half of them in a second process where a core is free.
+
+    Every clause's values per instance are computed once, over the whole results
+    (:func:`_with_clause_values`), and a part's verdicts read its instances' values from them,
+    as a Monte Carlo run's verdicts read those of its chunks: the clause's processing (filters,
+    windows, Sperling, limits) is not run again on the histories of every speed.
     """
 
     def __init__(self, ds: xr.Dataset, codes: list[str], inputs: dict[str, Any],
                  keys: Iterable[tuple[str, str]] | None = None):
         from .context import saved_sample_settings
 
+        ds = _with_clause_values(ds, codes, inputs)
         self.ds, self.codes, self.inputs = ds, codes, inputs
         # the verdicts' statistic over samples: a part's value is the verdict's at that speed
         self.settings = saved_sample_settings(ds)
@@ -124,6 +130,24 @@ class _PartVerdicts:
         if key not in self._cache:
             self._cache[key] = self._evaluate(key)
         return self._cache[key]
+
+
+def _with_clause_values(ds: xr.Dataset, codes: list[str], inputs: dict[str, Any]) -> xr.Dataset:
+    """The values per instance of every clause of ``codes`` (``clause_*``,
+    :func:`~tbi_taichi.checks.clause_instance_values`), which ``evaluate`` reads instead of
+    processing the histories, with what a verdict from them reads of the results besides
+    (``converged``, ``residual`` and ``iterations``: the notes on instances that did not
+    converge), so that a part is a copy of these few variables; ``ds`` as it is where it
+    holds the values for these inputs already (a Monte Carlo run's results)."""
+    from ..checks import clause_instance_values
+    from ..checks.montecarlo import _inputs_key
+
+    if not codes or ("clause_utilisation" in ds and ds.attrs.get("clause_inputs") == _inputs_key(dict(inputs or {}))):
+        return ds
+    values = clause_instance_values(ds, codes, inputs)
+    out = values.merge(ds[[n for n in ("converged", "residual", "iterations") if n in ds]], combine_attrs="override")
+    out.attrs = {**ds.attrs, "clause_inputs": values.attrs["clause_inputs"]}
+    return out
 
 
 def _has_value(v: Any) -> bool:
