@@ -122,6 +122,7 @@ def test_part_verdicts_from_the_clause_values_of_the_whole_are_those_of_the_part
     # (value, limit, utilisation, status, where it governs) must be the verdict evaluated on the
     # part's own histories, as before, for speeds and for (speed, sample) parts
     from tbi_taichi.checks import evaluate
+
     from tbi_taichi.report.figure_data import _keyed, _PartVerdicts
 
     ds, verdicts, inputs = case
