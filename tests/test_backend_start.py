@@ -22,3 +22,4 @@ def test_the_api_starts_taichi_without_its_start_line_unless_debugging(debug):
     assert done.returncode == 0, done.stderr
     assert "Starting on arch" not in done.stdout
     assert ("[Taichi] Starting on arch" in done.stderr) == debug, done.stderr
+

@@ -4,7 +4,10 @@ Taichi facts this module works around (architecture.md): ``ti.init(arch=ti.gpu)`
 process on a machine with no GPU while it probes OpenGL, so GPUs are asked for by an explicit
 list (CUDA, then Vulkan) and the CPU fallback is ours; one runtime per process, and a second
 ``ti.init`` wipes every field, so initialisation is idempotent and only repeated when the
-precision or the backend really changes.
+precision or the backend really changes. Taichi's AST transformer formats a source excerpt
+of every node it visits (for its error messages) through ``textwrap``: on the case study 0.85
+s of a process's first solve, every run; the excerpts are kept, each line unwrapped
+(:func:`_unwrapped_source_excerpts`).
 """
 
 from __future__ import annotations
@@ -44,7 +47,31 @@ def _ti():
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
     import taichi as ti
 
+    _unwrapped_source_excerpts()
     return ti
+
+
+class _Unwrapped:
+    """textwrap.TextWrapper's ``wrap`` without the wrapping: a line as it is (none if blank)."""
+
+    def __init__(self, width: int = 80):
+        self.width = width
+
+    def wrap(self, text: str) -> list[str]:
+        return [text] if text.strip() else []
+
+
+def _unwrapped_source_excerpts() -> None:
+    # Taichi 1.7 builds the excerpt (source line and a caret line under the node) of every AST
+    # node it compiles, not only of one that fails, and wraps both at 80 columns with
+    # textwrap: 78 k wraps on the case study. The same excerpt unwrapped costs next to
+    # nothing and says the same; where the module differs (another Taichi), nothing is changed
+    try:
+        from taichi.lang.ast import ast_transformer_utils as utils
+    except ImportError:
+        return
+    if getattr(utils, "TextWrapper", None) is not None:
+        utils.TextWrapper = _Unwrapped
 
 
 def _ti_init(ti, **kwargs) -> None:
