@@ -107,7 +107,7 @@ class BatchResult:
 
 
 class _Pool:
-    """The Taichi ndarrays of the last batch of this process, handed to the next where dtype
+    """The batch arrays of the last batch of this process, handed to the next where dtype
     and shape fit.
 
     On a VM that gives freed memory back to its host (this project's 2-core machine and CI),
@@ -128,7 +128,7 @@ class _Pool:
         self.free: dict[tuple, list] = {}
 
     def take(self, backend: Backend, key: tuple):
-        """A free array of ``key`` (integer, shape), or None."""
+        """A free array of ``key`` (kind, shape), or None."""
         if self.backend is not backend:  # another runtime: its arrays are gone with it
             self.backend, self.free = backend, {}
         found = self.free.get(key)
@@ -149,58 +149,83 @@ _POOL = _Pool()
 
 
 def free_pool() -> None:
-    """Free the ndarrays kept for the next batch (:data:`_POOL`): a run's last chunk is solved."""
+    """Free the arrays kept for the next batch (:data:`_POOL`): a run's last chunk is solved."""
     _POOL.free = {}
 
 
 class _Arrays:
-    """Array factory: Taichi ndarrays (device memory, from :data:`_POOL`) or plain numpy
-    arrays (not pooled: the numpy backend hands its arrays to the results). ``keep``: the
-    batch is one chunk of a run (``BatchRequest.slowest_speed``), its ndarrays are kept for
-    the next; else they are freed with it, as are those of the last batch."""
+    """Array factory for the kernels: plain numpy arrays for the numpy backend (not pooled:
+    it hands its arrays to the results); for Taichi on a device, ndarrays in device memory;
+    for Taichi on the CPU, numpy arrays too, which the kernels read and write in place (an
+    external array on the CPU is passed by its pointer, as an ndarray is; the same compiled
+    kernels): no copy to put an input or to read an output back, and no second zero fill.
+    The Taichi arrays come from :data:`_POOL`. ``keep``: the batch is one chunk of a run
+    (``BatchRequest.slowest_speed``), its arrays are kept for the next; else they are freed
+    with it, as are those of the last batch."""
 
     def __init__(self, backend: Backend, keep: bool = False):
         self.backend = backend
         self.keep = keep
         self.taichi = backend.name == "taichi"
+        # Taichi kernels on arrays in host memory (numpy), or on ndarrays (device memory)
+        self.on_host = not self.taichi or not backend.is_gpu
         self.fdtype = np.float64 if backend.precision == "f64" else np.float32
         self.taken: list = []
-        if self.taichi:
+        if self.taichi and not self.on_host:
             import taichi as ti
 
             self.ti = ti
             self.tfloat = ti.f64 if backend.precision == "f64" else ti.f32
 
-    def _ndarray(self, integer: bool, shape: tuple):
+    def _array(self, integer: bool, shape: tuple):
+        """A pooled array of ``shape``, and whether it is new (then zero: an ndarray is filled
+        with zeros when made, a new numpy array comes from pages the system gives zeroed)."""
         key = (integer, shape)
         arr = _POOL.take(self.backend, key)
-        if arr is None:
+        new = arr is None
+        if new and self.on_host:
+            arr = np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+        elif new:
             arr = self.ti.ndarray(self.ti.i32 if integer else self.tfloat, shape=shape)
         self.taken.append((key, arr))
-        return arr
+        return arr, new
 
-    def zeros(self, shape, integer=False):
-        if self.taichi:
-            arr = self._ndarray(integer, tuple(int(s) for s in shape))
+    def zeros(self, shape, integer=False, used=None):
+        """An array of zeros; ``used`` (an index, e.g. ``np.s_[:, :n_max]``): the part the batch
+        reads, all the kernels may read (they stop at each instance's n_steps), where the time
+        axis is padded for the pool. A reused array in host memory is refilled over that part
+        only, so that the padding of the first chunks, whose crossings are the shortest, is
+        never touched (each page touched costs its first touch)."""
+        if not self.taichi:
+            return np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+        arr, new = self._array(integer, tuple(int(s) for s in shape))
+        if new:
+            pass
+        elif self.on_host and used is not None:
+            arr[used] = 0
+        else:
             arr.fill(0)
-            return arr
-        return np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+        return arr
 
     def put(self, a, integer=False):
         a = np.ascontiguousarray(a, dtype=np.int32 if integer else self.fdtype)
-        if self.taichi:
-            arr = self._ndarray(integer, tuple(int(s) for s in a.shape))
+        if not self.taichi:
+            return a
+        arr, _ = self._array(integer, tuple(int(s) for s in a.shape))
+        if self.on_host:
+            np.copyto(arr, a)  # the kernels may not write into the caller's array
+        else:
             arr.from_numpy(a)
-            return arr
-        return a
+        return arr
 
     def get(self, arr) -> np.ndarray:
-        return arr.to_numpy() if self.taichi else arr
+        """The array on the host, to read at once (on the CPU the batch's own array)."""
+        return arr if self.on_host else arr.to_numpy()
 
     def scratch(self, arr) -> np.ndarray:
         """``get`` into a host array kept for the next batch (:data:`_POOL`), for what is
         read within this batch only (it is overwritten by the next)."""
-        if not self.taichi:
+        if self.on_host:
             return arr
         key = ("host", tuple(int(s) for s in arr.shape))
         buf = _POOL.take(self.backend, key)
@@ -215,12 +240,17 @@ class _Arrays:
         self.ti.sync()
         return buf
 
-    def host(self, arr) -> np.ndarray:
-        """``get`` as floats of the host (f64): no copy where the array is f64 already."""
-        return np.asarray(self.get(arr), dtype=float)
+    def host(self, arr, index=()) -> np.ndarray:
+        """``arr[index]`` for the results, as floats of the host (f64), in memory of its own
+        (the batch's arrays go back to the pool): copied once, only the part cut out."""
+        if not self.taichi:
+            return np.asarray(arr[index], dtype=float)
+        if self.on_host:
+            return np.array(arr[index], dtype=float)
+        return np.asarray(arr.to_numpy()[index], dtype=float)
 
     def release(self) -> None:
-        """The batch is done: its ndarrays go to :data:`_POOL` for the next batch."""
+        """The batch is done: its arrays go to :data:`_POOL` for the next batch."""
         if self.taichi:
             _POOL.give_back(self.backend, self.taken if self.keep else [])
         self.taken = []
@@ -321,32 +351,36 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         seg_x0=arr.put(bridge.seg_x0), seg_x1=arr.put(bridge.seg_x1),
         seg_mode=arr.put(bridge.seg_mode, integer=True), seg_coef=arr.put(bridge.seg_coef),
     )
-    q = arr.zeros((n_inst, n_alloc, n_modes))
-    qd = arr.zeros((n_inst, n_alloc, n_modes))
-    qdd = arr.zeros((n_inst, n_alloc, n_modes))
-    load = arr.zeros((n_inst, n_alloc, n_modes))  # the bridge pass's input
-    load_new = arr.zeros((n_inst, n_alloc, n_modes))  # Φᵀ N of the newest vehicle pass
-    force = arr.zeros((n_inst, n_alloc, train.n_inputs))
+    steps = np.s_[:, :n_max]  # the part of a time axis the batch uses (zeros' ``used``)
+    q = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    qd = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    qdd = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    load = arr.zeros((n_inst, n_alloc, n_modes), used=steps)  # the bridge pass's input
+    load_new = arr.zeros((n_inst, n_alloc, n_modes), used=steps)  # Φᵀ N of the newest vehicle pass
+    force = arr.zeros((n_inst, n_alloc, train.n_inputs), used=steps)
     # the Taichi vehicle pass's bridge motion under the wheelsets (kernels.rail_motion; zero on
     # the rigid bridge), and the rail table by mode (kernels.mode_table) that it and the modal
     # loads read; the numpy backend builds the motion block by block inside its pass
     if arr.taichi:
         first, n_window = rail_windows(speeds, n_steps, float(bridge.seg_x0[0]), float(bridge.seg_x1[-1]),
                                          train.wheel_offset, x_front0, dt)  # fmt: skip
+        own_window = n_window  # what the batch's crossings use of the window
         if n_alloc > n_max:  # the window of the run's slowest crossing (the longest)
             n_window = max(n_window, rail_windows([req.slowest_speed], [n_alloc], float(bridge.seg_x0[0]),
                                                   float(bridge.seg_x1[-1]), train.wheel_offset, x_front0, dt)[1])
-        d_rail = (arr.put(first, integer=True), arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc)))
+        d_rail = (arr.put(first, integer=True),
+                  arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc), used=np.s_[:, :, :own_window]))
         by_mode = dict(coef=arr.put(K.mode_table(bridge.seg_mode, bridge.seg_coef, n_modes)))
     else:
         by_mode = {}
-    force_prev = arr.zeros((n_inst, n_alloc, train.n_inputs))
-    body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_alloc if hist_cars.size else 1, 6))
+    force_prev = arr.zeros((n_inst, n_alloc, train.n_inputs), used=steps)
+    body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_alloc if hist_cars.size else 1, 6),
+                          used=np.s_[:, :, :n_max])
     body_max = arr.zeros((n_inst, train.n_cars, 6))
     in_registers = train.in_registers
     # flange forces of every wheelset (3D cars with flange contact), read by the wheel summaries
     has_flange = train.flange
-    flange_hist = arr.zeros((n_inst, n_alloc, train.n_wheels) if has_flange else (1, 1, 1))
+    flange_hist = arr.zeros((n_inst, n_alloc, train.n_wheels) if has_flange else (1, 1, 1), used=steps)
     flange_par = arr.put(train.flange_par if has_flange else np.zeros((1, 3)))
     flange_dof = arr.put(train.flange_dof if has_flange else np.zeros((1, 1)), integer=True)
     mats = {k: arr.put(v, integer=np.issubdtype(v.dtype, np.integer)) for k, v in train.mats.items()}
@@ -370,8 +404,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     shapes = arr.put(bridge.point_shapes if bridge.n_modes else np.zeros((n_points, 2, 1)))
     # the deck at the output points, this iteration's against the last (kept or not, the
     # convergence test reads the whole histories)
-    disp = arr.zeros((n_inst, n_alloc, n_points, 2))
-    acc = arr.zeros((n_inst, n_alloc, n_points, 2))
+    disp = arr.zeros((n_inst, n_alloc, n_points, 2), used=steps)
+    acc = arr.zeros((n_inst, n_alloc, n_points, 2), used=steps)
     deck_delta = arr.zeros((n_inst, n_points, 2, 2))
     peak = arr.zeros((n_inst, n_points, 2, 2))
 
@@ -421,7 +455,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         converged[:] = False
         modal_loads(load)
         if req.acceleration == "impedance":
-            impedance = arr.zeros((n_inst, (n_alloc + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3))
+            impedance = arr.zeros((n_inst, (n_alloc + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3),
+                                  used=np.s_[:, : (n_max + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE])
             K.rail_impedance(active, d_speed, d_nsteps, d_group, seg["seg_x0"], seg["seg_x1"], seg["seg_mode"],
                              seg["seg_coef"], car["wheel_offset"], x_front0, dt, arr.put(train.feedthrough()),
                              impedance, IMPEDANCE_STRIDE, nc)
@@ -468,7 +503,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         structure_max = arr.host(smax)
     keep = int(req.keep_histories)
     deck_peak = arr.host(peak)
-    deck_disp = arr.host(disp)[:, :n_max] if keep or req.static_correction else None
+    deck_disp = arr.host(disp, np.s_[:, :n_max]) if keep or req.static_correction else None
     if req.static_correction:
         _correct_deck(req, crossings, train, arr.scratch(force), deck_disp, deck_peak)
     summ = arr.zeros((n_inst, 6))
@@ -492,7 +527,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
                                 has_flange)
         out.wheel_passage_max = wheel_passage_maxima(arr.host(ws), windows, n_steps, req.train.static_wheel_loads)
     if has_flange:
-        out.flange_force_max = np.abs(arr.get(flange_hist)).max(axis=(1, 2)).astype(float)
+        out.flange_force_max = np.abs(arr.get(flange_hist)[:, :n_max]).max(axis=(1, 2)).astype(float)
     if req.train.track is not None:  # the linearised contact's tensile time, per wheel
         loss = arr.zeros((n_inst, train.n_wheels, 2, 3))
         K.wheel_loss_time(d_nsteps, force, flange_hist, d_span, dt, loss, nc, has_flange)
@@ -500,13 +535,13 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         out.contact_loss_time, out.contact_force_min, out.contact_force_max = loss[..., 0], loss[..., 1], loss[..., 2]
     if keep:
         out.deck_disp = deck_disp
-        out.deck_acc = arr.host(acc)[:, :n_max]
+        out.deck_acc = arr.host(acc, np.s_[:, :n_max])
         if hist_wheels.size:
-            wf = arr.zeros((n_inst, n_alloc, hist_wheels.size, 2, 2))
+            wf = arr.zeros((n_inst, n_alloc, hist_wheels.size, 2, 2), used=steps)
             K.wheel_history(d_nsteps, force, flange_hist, d_span, arr.put(hist_wheels, integer=True), wf, nc, has_flange)
-            out.wheel_force = arr.host(wf)[:, :n_max]
+            out.wheel_force = arr.host(wf, np.s_[:, :n_max])
         if hist_cars.size:
-            out.carbody_acc = arr.host(body_hist)[:, :, :n_max]
+            out.carbody_acc = arr.host(body_hist, np.s_[:, :, :n_max])
     arr.release()
     return out
 
