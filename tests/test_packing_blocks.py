@@ -82,3 +82,19 @@ def test_union_rows_share_one_pattern_and_give_the_dense_product():
     for t in range(3):
         got = [sp["val"][t, a:b] @ s[sp["col"][t, a:b]] for a, b in zip(sp["ptr"][t, :-1], sp["ptr"][t, 1:], strict=True)]
         np.testing.assert_allclose(got, M[t] @ s, rtol=0, atol=1e-14)
+
+
+def test_row_patterns_are_the_union_of_the_types_nonzeros(packed):
+    """The Taichi kernel's compile-time patterns of R and Z (``PackedTrain.row_patterns``,
+    packed once from the host's operators): row by row, where the row-compressed block starts
+    and exactly the columns where some car type has a nonzero (against the dense stacks)."""
+    _, pt = packed
+    for name in ("R", "Z"):
+        dense = pt.mats[name]
+        pattern = pt.row_patterns[name]
+        assert len(pattern) == dense.shape[1]
+        start = 0
+        for r, (first, cols) in enumerate(pattern):
+            assert first == start
+            assert cols == tuple(np.flatnonzero(np.any(dense[:, r] != 0.0, axis=0)).tolist())
+            start += len(cols)

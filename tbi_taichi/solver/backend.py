@@ -76,7 +76,7 @@ def init(backend: str = "auto", precision: str = "f64", cpu_threads: int | None 
     ti = _ti()
     fp = ti.f64 if precision == "f64" else ti.f32
     # unrolling_limit=0: the vehicle pass unrolls the car's operator blocks on purpose
-    # (kernels._row_pattern), past Taichi's 32-iteration warning, which would reach users
+    # (packing.row_pattern), past Taichi's 32-iteration warning, which would reach users
     common = dict(default_fp=fp, default_ip=ti.i32, offline_cache=True, log_level=ti.WARN, unrolling_limit=0)
     note = ""
     arch_name = None

@@ -423,7 +423,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             car["car_op"], car["car_wheel0"], car["wheel_offset"], car["nwheel"],
             mats, nc, int(train.nwheel.max()), in_registers,
             x_front0, dt, force, d_slot, body_hist, body_max,
-            flange_par, flange_dof, flange_hist, has_flange, **rail,
+            flange_par, flange_dof, flange_hist, has_flange, **rail, row_patterns=train.row_patterns,
             **{k: ext_dev[k] for k in ("ext_rail", "car_force") if k in ext_dev},
         )
 

@@ -41,7 +41,7 @@ iterations): where the element is the thread's own, the kernels write ``a[k] = a
 import numpy as np
 import taichi as ti
 
-from .packing import rail_windows
+from .packing import rail_windows, row_pattern
 
 nd = ti.types.ndarray()
 
@@ -83,7 +83,7 @@ def vehicle_pass(
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
     car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
     x_front0, dt, force, body_hist_slot, body_hist, body_max,
-    flange_par, flange_dof, flange_hist, has_flange, rail=None, ext_rail=None, car_force=None,
+    flange_par, flange_dof, flange_hist, has_flange, rail=None, ext_rail=None, car_force=None, row_patterns=None,
 ):
     """Step every car of every active instance over its whole crossing.
 
@@ -92,6 +92,8 @@ def vehicle_pass(
     3): forces on the car bodies (:attr:`.external.ExternalLoads.car_force`), through the
     operators ``Fa`` = A B (``Fa_*`` row-compressed) and ``Fy`` = M⁻¹ B of
     :func:`.packing.pack_train`. None: compiled out (the kernels without them).
+    ``row_patterns``: :attr:`.packing.PackedTrain.row_patterns`; None: taken from ``mats``
+    (read back from the device where they are ndarrays).
 
     The bridge's motion under every wheelset depends on the modal histories and the wheel
     positions only, not on the cars: ``rail`` = (first, table) holds it, from
@@ -138,7 +140,9 @@ def vehicle_pass(
             int(mats["A"].shape[1]), int(mats["Kp"].shape[2]), has_rail, has_force,
         )
     else:
-        pattern = lambda name: _row_pattern(mats[f"{name}_ptr"], mats[f"{name}_col"])  # noqa: E731
+        if row_patterns is None:
+            host = (lambda a: a.to_numpy() if hasattr(a, "to_numpy") else np.asarray(a))  # noqa: E731
+            row_patterns = {name: row_pattern(host(mats[f"{name}_ptr"]), host(mats[f"{name}_col"])) for name in "RZ"}
         _vehicle_pass_local(
             active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx, rail[0], rail[1],
             car_op, car_wheel0, wheel_offset, nwheel,
@@ -147,17 +151,10 @@ def vehicle_pass(
             mats["roll_scale"], x_front0, dt, force, body_hist_slot, body_hist, body_max,
             mats["A"], flange_par, flange_dof, flange_hist,
             ext_rail, car_force, mats["Fa_ptr"], mats["Fa_col"], mats["Fa_val"], mats["Fy"],
-            int(mats["W"].shape[1]), int(mats["Z"].shape[1]), int(mats["A_b0"].shape[1]), pattern("R"), pattern("Z"),
+            int(mats["W"].shape[1]), int(mats["Z"].shape[1]), int(mats["A_b0"].shape[1]), row_patterns["R"], row_patterns["Z"],
             nc, int(max_wheels), bool(has_flange),
             has_rail, has_force,
         )
-
-
-def _row_pattern(ptr, col) -> tuple:
-    """The row-compressed pattern that every car type shares (:func:`.packing.sparse_rows` with
-    ``union``), as compile-time constants: (first nonzero, columns) a row."""
-    ptr, col = (a.to_numpy() if hasattr(a, "to_numpy") else np.asarray(a) for a in (ptr, col))
-    return tuple((int(ptr[0, r]), tuple(int(k) for k in col[0, ptr[0, r]:ptr[0, r + 1]])) for r in range(ptr.shape[1] - 1))
 
 
 @ti.func
@@ -725,7 +722,7 @@ def _vehicle_pass_local(
     ``A_perm``'s order) and x_{n+1} = A r by A's two diagonal blocks (``A_b0``, N0 DOF, and
     ``A_b1``, :func:`.packing.decoupled_blocks`). On the 3D car that is 160 + 325
     multiply-adds for the 1363 of the stacked W = A R. R and Z are unrolled at compile time
-    on the pattern that the car types share (``RP``, ``ZP``: :func:`_row_pattern`; one
+    on the pattern that the car types share (``RP``, ``ZP``: :func:`.packing.row_pattern`; one
     compile per pattern), and so are A's blocks: no column index is read, s is addressed at
     constant offsets. Measured on the case study: the pass 0.52 of W's time (docs/performance.md).
 

@@ -725,7 +725,7 @@ def vehicle_pass(
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
     car_op, car_wheel0, wheel_offset, nwheel, mats, rail_inputs, max_wheels, in_registers,
     x_front0, dt, force, body_hist_slot, body_hist, body_max,
-    flange_par, flange_dof, flange_hist, has_flange, ext_rail=None, car_force=None,
+    flange_par, flange_dof, flange_hist, has_flange, ext_rail=None, car_force=None, row_patterns=None,
 ):  # fmt: skip
     """The vehicle pass of :mod:`.kernels` for every active instance, the same recurrences to
     round-off.
@@ -738,7 +738,7 @@ def vehicle_pass(
     with a car type too ill-conditioned to filter and, with flange contact, those where a
     wheelset reaches its clearance: elsewhere the contact force is zero throughout and the
     linear result is the exact one."""
-    del in_registers, max_wheels
+    del in_registers, max_wheels, row_patterns  # the Taichi kernels' compile-time choices
     inst = np.flatnonzero(active)
     if inst.size == 0:
         return

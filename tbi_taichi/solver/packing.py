@@ -39,6 +39,10 @@ class PackedTrain:
     # per type (k_f, δ, r0), k_f = 0 for a type without; the y DOF of each of its wheelsets
     flange_par: np.ndarray | None = None  # (n_types, 3)
     flange_dof: np.ndarray | None = None  # (n_types, max wheelsets) int32
+    # "R", "Z" → the row pattern of ``mats[name + "_ptr"]``, ``mats[name + "_col"]`` that every
+    # car type shares (:func:`row_pattern`): the Taichi memory kernel's compile-time constants,
+    # taken here from the host's operators, not read back from the device on every pass
+    row_patterns: dict | None = None
 
     @property
     def flange(self) -> bool:
@@ -198,6 +202,14 @@ def sparse_rows(M: np.ndarray, union: bool = False) -> dict:
     return dict(ptr=ptr, col=col, val=val)
 
 
+def row_pattern(ptr: np.ndarray, col: np.ndarray) -> tuple:
+    """The row-compressed pattern that every car type shares (:func:`sparse_rows` with
+    ``union``), as (first nonzero, columns) a row: compile-time constants of the Taichi
+    kernel (:func:`.kernels.vehicle_pass`)."""
+    ptr, col = np.asarray(ptr), np.asarray(col)
+    return tuple((int(ptr[0, r]), tuple(int(k) for k in col[0, ptr[0, r]:ptr[0, r + 1]])) for r in range(ptr.shape[1] - 1))
+
+
 def _check_yaw_rates(car: LinearCar) -> None:
     """The rail's yaw input is the slope of the alignment: its rate is carried (the stored
     second derivative), its second rate is not (the third derivative is not stored), so no
@@ -277,6 +289,7 @@ def pack_train(trains: list[Train] | Train, dt: float) -> PackedTrain:
         semi_span=np.concatenate([np.full(c.n_wheels, c.contact_semi_span) for c in first.cars]).astype(float),
         flange_par=flange_par,
         flange_dof=flange_dof,
+        row_patterns={name: row_pattern(mats[f"{name}_ptr"], mats[f"{name}_col"]) for name in ("R", "Z")},
     )
 
 
