@@ -480,7 +480,7 @@ def print_counts(label: str, pt, occ, n_points, kept, rate_src: list[tuple[str, 
     print(f"== {label}")
     print(f"packed: {n_cars} cars of {int(pt.car_op.max()) + 1} operator sets, {pt.mats['W'].shape[1]} free DOF, "
           f"{pt.n_wheels} wheelsets x {pt.rail_inputs} rail inputs; nonzeros a car (mean): "
-          f"W {np.mean(pt.mats['W_ptr'][pt.car_op.ravel(), -1]):.0f} of {pt.mats['W'].shape[1] * pt.mats['W'].shape[2]}, "
+          f"W {np.mean(np.count_nonzero(pt.mats['W'][pt.car_op.ravel()], axis=(1, 2))):.0f} of {pt.mats['W'].shape[1] * pt.mats['W'].shape[2]}, "
           f"Z {np.mean(pt.mats['Z_ptr'][pt.car_op.ravel(), -1]):.0f} of {pt.mats['Z'].shape[1] * pt.mats['Z'].shape[2]}, "
           f"car-body {np.mean(pt.mats['body_acc_ptr'][pt.car_op.ravel(), -1]):.0f} of {6 * pt.mats['W'].shape[1]}")
     print(f"rail: {occ['n_modes']} kept modes, {occ['n_seg']} segments of up to {occ['k_max']} modes; a wheelset is "

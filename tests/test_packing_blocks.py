@@ -56,7 +56,7 @@ def test_effective_load_step_is_the_stacked_step(packed):
         scale = np.abs(m["W"][t] * s).max()
         assert np.abs(got - ref).max() <= 1e-12 * scale
         # and R's nonzeros are those of M, C, Kp, Cp: fewer than W's
-        assert ptr[-1] < 0.15 * m["W_ptr"][t, -1]
+        assert ptr[-1] < 0.15 * np.count_nonzero(m["W"][t])
 
 
 def test_a_coupled_operator_stays_one_block():

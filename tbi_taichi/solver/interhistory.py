@@ -377,13 +377,15 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_alloc if hist_cars.size else 1, 6),
                           used=np.s_[:, :, :n_max])
     body_max = arr.zeros((n_inst, train.n_cars, 6))
-    in_registers = train.in_registers
     # flange forces of every wheelset (3D cars with flange contact), read by the wheel summaries
     has_flange = train.flange
     flange_hist = arr.zeros((n_inst, n_alloc, train.n_wheels) if has_flange else (1, 1, 1), used=steps)
     flange_par = arr.put(train.flange_par if has_flange else np.zeros((1, 3)))
     flange_dof = arr.put(train.flange_dof if has_flange else np.zeros((1, 1)), integer=True)
-    mats = {k: arr.put(v, integer=np.issubdtype(v.dtype, np.integer)) for k, v in train.mats.items()}
+    in_registers = train.in_registers
+    # the operators this backend's vehicle pass reads, no more
+    mats = {k: arr.put(train.mats[k], integer=np.issubdtype(train.mats[k].dtype, np.integer))
+            for k in K.operators(in_registers)}  # fmt: skip
     car = dict(
         car_op=arr.put(train.car_op, integer=True), car_wheel0=arr.put(train.car_wheel0, integer=True),
         wheel_offset=arr.put(train.wheel_offset),

@@ -78,6 +78,21 @@ def _profile(irr: ti.template(), p, ch, x0, dx, x, d: ti.template()):
     return v
 
 
+#: the operators of :attr:`.packing.PackedTrain.mats` each vehicle kernel reads: the register
+#: kernel (small cars, dense) and the memory kernel (row-compressed R, Z, the car-body rows
+#: and the car-body force's columns, and A by its blocks; ``A`` itself for the flange forces)
+REGISTER_OPERATORS = ("A", "AM", "AC", "Minv", "Kp", "Cp", "Mp", "Dk", "Dc", "Ek", "Ec", "Ea", "static_load",
+                      "body_acc", "Fa", "Fy")  # fmt: skip
+MEMORY_OPERATORS = ("R_ptr", "R_col", "R_val", "A_perm", "A_b0", "A_b1", "Z_ptr", "Z_col", "Z_val", "body_acc_ptr",
+                    "body_acc_col", "body_acc_val", "Y", "static_load", "roll_scale", "A", "Fa_ptr", "Fa_col",
+                    "Fa_val", "Fy")  # fmt: skip
+
+
+def operators(in_registers: bool) -> tuple[str, ...]:
+    """The names of the operators :func:`vehicle_pass` reads (those the batch puts on the device)."""
+    return REGISTER_OPERATORS if in_registers else MEMORY_OPERATORS
+
+
 def vehicle_pass(
     active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,
@@ -151,7 +166,7 @@ def vehicle_pass(
             mats["roll_scale"], x_front0, dt, force, body_hist_slot, body_hist, body_max,
             mats["A"], flange_par, flange_dof, flange_hist,
             ext_rail, car_force, mats["Fa_ptr"], mats["Fa_col"], mats["Fa_val"], mats["Fy"],
-            int(mats["W"].shape[1]), int(mats["Z"].shape[1]), int(mats["A_b0"].shape[1]), row_patterns["R"], row_patterns["Z"],
+            int(mats["A"].shape[1]), int(mats["static_load"].shape[1]), int(mats["A_b0"].shape[1]), row_patterns["R"], row_patterns["Z"],
             nc, int(max_wheels), bool(has_flange),
             has_rail, has_force,
         )

@@ -720,6 +720,17 @@ def _stepped_pass(
     body_max[inst] = bmax
 
 
+#: the operators of :attr:`.packing.PackedTrain.mats` that :func:`vehicle_pass` reads: the
+#: stacked W, Z and Y dense, the car-body rows and force columns, A for the flange forces
+OPERATORS = ("W", "Z", "Y", "body_acc", "Fa", "Fy", "static_load", "roll_scale", "A")
+
+
+def operators(in_registers: bool) -> tuple[str, ...]:
+    """The names of the operators :func:`vehicle_pass` reads (one set, whatever the car)."""
+    del in_registers
+    return OPERATORS
+
+
 def vehicle_pass(
     active, speed, n_steps, profile_of, group_of, irr, irr_x0, irr_dx,
     seg_x0, seg_x1, seg_mode, seg_coef, q, qd, qdd,

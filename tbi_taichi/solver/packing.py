@@ -129,7 +129,7 @@ def stacked_operators(mats: dict, dt: float) -> dict:
     s' = [x, x', x'', u, u', u'', w, z] with w = a0 x + a2 x' + x'' and z = a1 x + x':
     R = [0, 0, 0, Kp, Cp, Mp, M, C], its rows in the order ``A_perm`` of
     :func:`decoupled_blocks`, and A's two diagonal blocks in that order, ``A_b0`` and ``A_b1``
-    (a zero 1 × 1 where there is one block). The numpy backend reads W.
+    (a zero 1 × 1 where there is one block). The numpy backend reads W (dense).
     """
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     A, AM, AC = mats["A"], mats["AM"], mats["AC"]
@@ -273,7 +273,9 @@ def pack_train(trains: list[Train] | Train, dt: float) -> PackedTrain:
         body_force[t, : car.n_free] = car.body_force_rows
     mm = lambda a, b: np.einsum("tab,tbc->tac", a, b)  # noqa: E731
     mats["Fa"], mats["Fy"] = mm(mats["A"], body_force), mm(mats["Minv"], body_force)
-    for name in ("W", "R", "Z", "body_acc", "Fa"):
+    # row-compressed where the Taichi memory kernel reads them so (W, dense, only the numpy
+    # backend reads: the kernel takes R and A's blocks instead)
+    for name in ("R", "Z", "body_acc", "Fa"):
         mats.update({f"{name}_{k}": v for k, v in sparse_rows(mats[name], union=name in ("R", "Z")).items()})
     mats["roll_scale"] = np.array([0.5 / c.contact_semi_span if c.rail_inputs == 4 else 0.0 for c in reps])
     flange_par, flange_dof = _flange_arrays(reps, dt)
