@@ -364,12 +364,12 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     if arr.taichi:
         first, n_window = rail_windows(speeds, n_steps, float(bridge.seg_x0[0]), float(bridge.seg_x1[-1]),
                                          train.wheel_offset, x_front0, dt)  # fmt: skip
-        own_window = n_window  # what the batch's crossings use of the window
         if n_alloc > n_max:  # the window of the run's slowest crossing (the longest)
             n_window = max(n_window, rail_windows([req.slowest_speed], [n_alloc], float(bridge.seg_x0[0]),
                                                   float(bridge.seg_x1[-1]), train.wheel_offset, x_front0, dt)[1])
-        d_rail = (arr.put(first, integer=True),
-                  arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc), used=np.s_[:, :, :own_window]))
+        # refilled whole: the passes read and write every step of the window that the
+        # crossing reaches, off the bridge too, and the rigid pass reads it as zeros
+        d_rail = (arr.put(first, integer=True), arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc)))
         by_mode = dict(coef=arr.put(K.mode_table(bridge.seg_mode, bridge.seg_coef, n_modes)))
     else:
         by_mode = {}
