@@ -26,7 +26,7 @@ from .results import car_passage
 from .solver.backend import Backend
 from .solver.backend import init as init_backend
 from .solver.crossing import InstanceResponse
-from .solver.interhistory import BatchRequest, BatchResult, solve_batch
+from .solver.interhistory import ArrayPool, BatchRequest, BatchResult, solve_batch
 from .vehicle.model import Train, train_as_moving_forces, train_from_axles, train_from_cars
 
 PROFILE_STEP = 0.05  # m; grid of the irregularity samples (20 points on the shortest 1 m wave)
@@ -381,12 +381,15 @@ def plan_chunks(cfg, models: Models, backend: Backend | None, instances: list[In
 
 
 def solve_chunk(cfg, models: Models, chunk: list[Instance], backend: Backend | None, *, keep: bool,
-                cars: list[int], wheelsets: list[int], wheel_passage: bool = False) -> BatchResult:
+                cars: list[int], wheelsets: list[int], wheel_passage: bool = False,
+                pool: ArrayPool | None = None) -> BatchResult:
     """Solve the instances of one chunk (one bridge variant) with the config's solver.
 
     Only the irregularity samples the chunk crosses are generated (``models.profiles_for``).
     ``wheel_passage``: the wheel maxima over each wheelset's passage too
     (``BatchResult.wheel_passage_max``, :attr:`~tbi_taichi.runner.HistoryPlan.wheel_passage`).
+    ``pool``: the batch arrays of the run's chunk before, for this one
+    (:class:`~.solver.interhistory.ArrayPool`, the runner's); None: new arrays.
     """
     a = cfg.analysis
     bridge = models.bridges[chunk[0].variant_index]
@@ -417,7 +420,7 @@ def solve_chunk(cfg, models: Models, chunk: list[Instance], backend: Backend | N
         history_wheelsets=wheelsets, keep_histories=keep, static_correction=a.static_correction,
         external=external, slowest_speed=_slowest_speed(cfg, models), wheel_windows=windows,
     )
-    out = solve_batch(req, backend)
+    out = solve_batch(req, backend, pool=pool)
     out.excitation_results = None if external is None else external.results or None
     return out
 
@@ -439,7 +442,7 @@ def _wheel_windows(cfg, models: Models, chunk: list[Instance]) -> np.ndarray:
 
 def _slowest_speed(cfg, models: Models) -> float | None:
     """The run's slowest speed [m/s], for which the Taichi batch sizes its arrays (every chunk
-    of the run then reuses the arrays of the one before: :class:`~.solver.interhistory._Pool`);
+    of the run then reuses the arrays of the one before: :class:`~.solver.interhistory.ArrayPool`);
     None for the numpy backend, whose arrays are not reused."""
     return None if cfg.analysis.backend == "numpy" else float(min(models.speeds_ms))
 

@@ -220,17 +220,19 @@ def _inject_test_failure(chunk: list[Instance]) -> None:
     raise InjectedFailure(f"injected test failure (sample {sample})")
 
 
-def chunk_result(cfg, models, plan: HistoryPlan, backend, chunk: list[Instance], last: bool = False) -> xr.Dataset:
-    """One chunk through solve → chunk Dataset → reduce (not yet stored); ``last``: no chunk
-    follows in this process (the batch arrays kept for the next are freed)."""
+def chunk_result(cfg, models, plan: HistoryPlan, backend, chunk: list[Instance], pool=None,
+                 last: bool = False) -> xr.Dataset:
+    """One chunk through solve → chunk Dataset → reduce (not yet stored). ``pool``: the batch
+    arrays of the chunk before (:class:`~.solver.interhistory.ArrayPool`), kept in it for the
+    next; ``last``: no chunk follows with this pool (its arrays are freed once it is solved,
+    before the chunk's Dataset is built)."""
     from .assessment import chunk_dataset, solve_chunk
-    from .solver.interhistory import free_pool
 
     _inject_test_failure(chunk)
     result = solve_chunk(cfg, models, chunk, backend, keep=plan.keep, cars=plan.cars, wheelsets=plan.wheelsets,
-                         wheel_passage=plan.wheel_passage)
-    if last:
-        free_pool()
+                         wheel_passage=plan.wheel_passage, pool=pool)
+    if last and pool is not None:
+        pool.clear()
     ds = chunk_dataset(cfg, models, chunk, result, plan, backend)
     ds = reduce_chunk(ds, cfg)
     ds.attrs.update({CHUNK_CONFIG: results_sha256(cfg), CHUNK_VERSION: __version__,
@@ -422,11 +424,14 @@ def run_chunks(cfg, models, plan: HistoryPlan, chunks: list[list[Instance]], *, 
 
 
 def _run_in_process(cfg, models, plan, chunks, backend, finished):
+    from .solver.interhistory import ArrayPool
+
     results, failures = {}, []
+    pool = ArrayPool()  # the run's batch arrays, from one chunk to the next
     for k, chunk in enumerate(chunks):
         for attempt in range(ATTEMPTS):
             try:
-                results[k] = chunk_result(cfg, models, plan, backend, chunk, last=k == len(chunks) - 1)
+                results[k] = chunk_result(cfg, models, plan, backend, chunk, pool, last=k == len(chunks) - 1)
                 break
             except ConfigError:
                 raise  # bad input is no chunk's failure: it fails every chunk alike
@@ -435,6 +440,7 @@ def _run_in_process(cfg, models, plan, chunks, backend, finished):
                     failures.append((chunk, f"{type(exc).__name__}: {exc}"))
         if k in results:
             finished(chunk, results[k])
+    pool.clear()  # the last chunk failed: its arrays are freed too
     return results, failures
 
 
@@ -464,6 +470,9 @@ def _run_on_cluster(cfg, chunks, client, finished):
 #: models built on this worker, by config hash: a worker builds the FE bridge, its modes and
 #: the train once per config and process, rather than receiving the arrays with every chunk
 _WORKER_MODELS: dict[str, tuple] = {}
+#: the batch arrays this worker keeps from one chunk task for the next, made on first use
+#: (:class:`~.solver.interhistory.ArrayPool`; a worker does not know which task is its last)
+_WORKER_POOL: list = []
 #: the worker executor that runs the chunks: one thread, the one that initialised Taichi
 #: (Taichi's runtime is one per process, not thread-safe, and asserts that its LLVM work runs
 #: on the thread of ``ti.init``), whatever number of threads the worker has
@@ -496,7 +505,11 @@ def solve_chunk_task(cfg, chunk: list[Instance]) -> xr.Dataset:
     # initialised already by the worker plugin, on this thread (init is idempotent)
     backend = None if a.solver == "reference" else init(a.backend, a.precision)
     models, plan = worker_models(cfg)
-    return chunk_result(cfg, models, plan, backend, chunk)
+    if not _WORKER_POOL:
+        from .solver.interhistory import ArrayPool
+
+        _WORKER_POOL.append(ArrayPool())
+    return chunk_result(cfg, models, plan, backend, chunk, _WORKER_POOL[0])
 
 
 def _quiet_init(init, backend: str, precision: str, cpu_threads: int | None):

@@ -145,34 +145,34 @@ def test_windowed_wheel_maxima_equal_those_of_every_wheelsets_history(taichi_cpu
 
 def test_pooled_and_padded_batch_arrays_change_no_number(taichi_cpu, offset_bridge):
     """The batch's arrays sized for a slower crossing (``slowest_speed``) and handed from one
-    batch to the next (``_Pool``): every number bit for bit that of fresh arrays of the batch's
-    own size (the kernels stop at each instance's own n_steps). The last batch takes the
-    arrays of a slower one, whose longer crossings wrote past its own steps (a reused array is
-    refilled over the batch's steps only)."""
-    from tbi_taichi.solver import interhistory
+    batch to the next (``ArrayPool``): every number bit for bit that of fresh arrays of the
+    batch's own size (the kernels stop at each instance's own n_steps). The last batch takes
+    the arrays of a slower one, whose longer crossings wrote past its own steps (a reused
+    array is refilled over the batch's steps only)."""
+    from tbi_taichi.solver.interhistory import ArrayPool
 
     fields = FIELDS + ("iterations", "residual", "residual_parts", "converged")
     req = _request(_train(), offset_bridge, _profiles(offset_bridge), dt=2e-3, tolerance=3e-3)
-    interhistory.free_pool()
     fresh = solve_batch(req, taichi_cpu)
     req.slowest_speed = 150.0 / 3.6
-    padded = solve_batch(req, taichi_cpu)
-    padded_steps = max(k[1][1] for k in interhistory._POOL.free if len(k[1]) > 1)  # the slowest crossing's
-    kept = {id(a) for arrays in interhistory._POOL.free.values() for a in arrays}
-    again = solve_batch(req, taichi_cpu)  # the arrays of the last batch, refilled
-    assert kept and kept == {id(a) for arrays in interhistory._POOL.free.values() for a in arrays}
+    pool = ArrayPool()
+    padded = solve_batch(req, taichi_cpu, pool=pool)
+    padded_steps = max(k[1][1] for k in pool.free if len(k[1]) > 1)  # the slowest crossing's
+    kept = {id(a) for arrays in pool.free.values() for a in arrays}
+    again = solve_batch(req, taichi_cpu, pool=pool)  # the arrays of the last batch, refilled
+    assert kept and kept == {id(a) for arrays in pool.free.values() for a in arrays}
     slower = _request(_train(), offset_bridge, _profiles(offset_bridge), speeds_kmh=np.full(len(SPEEDS_KMH), 150.0),
                       dt=2e-3, tolerance=3e-3, slowest_speed=150.0 / 3.6)  # fmt: skip
-    solve_batch(slower, taichi_cpu)
-    after_slower = solve_batch(req, taichi_cpu)
+    solve_batch(slower, taichi_cpu, pool=pool)
+    after_slower = solve_batch(req, taichi_cpu, pool=pool)
     # the time histories are the same arrays throughout (smaller ones sized by the batch's own
     # crossings are not)
-    histories = {k: {id(a) for a in arrays} for k, arrays in interhistory._POOL.free.items()
-                 if k[1][1:2] == (padded_steps,)}  # fmt: skip
+    histories = {k: {id(a) for a in arrays} for k, arrays in pool.free.items() if k[1][1:2] == (padded_steps,)}
     assert sum(map(len, histories.values())) >= 10 and all(kept >= ids for ids in histories.values())
     assert padded.deck_disp.shape == fresh.deck_disp.shape
     for name in fields:
         np.testing.assert_array_equal(getattr(padded, name), getattr(fresh, name), err_msg=name)
         np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name), err_msg=name)
         np.testing.assert_array_equal(getattr(after_slower, name), getattr(fresh, name), err_msg=name)
-    interhistory.free_pool()
+    pool.clear()
+    assert not pool.free

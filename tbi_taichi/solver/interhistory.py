@@ -56,7 +56,8 @@ class BatchRequest:
     external: ExternalLoads | None = None
     # the run's slowest speed [m/s]: the Taichi batch's time axes and rail-motion window are
     # sized for its crossing, so that every chunk of the run fits the arrays of the one before
-    # (:class:`_Pool`); None: sized for this batch's own crossings
+    # (the :class:`ArrayPool` that solve_batch is given); None, or no pool: sized for this
+    # batch's own crossings
     slowest_speed: float | None = None
     # (n_inst, n_wheelsets, 2) first and last step (inclusive) of each wheelset's passage over
     # the bridge (:func:`tbi_taichi.results.wheelset_passage_steps`): the wheel maxima over
@@ -106,19 +107,22 @@ class BatchResult:
     wheel_passage_max: np.ndarray | None = None
 
 
-class _Pool:
-    """The batch arrays of the last batch of this process, handed to the next where dtype
-    and shape fit.
+class ArrayPool:
+    """The batch arrays of the last batch solved with this pool, handed to the next where dtype
+    and shape fit. Whoever solves the chunks of a run one after another owns one (the runner:
+    one a run in the process, one a worker process on a cluster), passes it to every
+    :func:`solve_batch` of the run and clears it once the last chunk is solved.
 
     On a VM that gives freed memory back to its host (this project's 2-core machine and CI),
     the first touch of fresh memory costs about 8 s of system time a GB (docs/performance.md,
     "Memory touched fresh"): a chunk of the case study that allocates 2 GB of batch arrays
     pays 16 s before its first kernel. The batch pads its time axes to the run's slowest
     speed (:attr:`BatchRequest.slowest_speed`), so every chunk of a run but a smaller last
-    one fits the arrays of the one before. An array is filled with zeros again when reused,
-    as a new one is. Arrays of the last batch that the next one does not take are freed at
-    its end; a miss of a large array frees them at once (the batch is of another shape: kept,
-    they would only add to its peak)."""
+    one fits the arrays of the one before. An array is filled with zeros again when reused
+    (over the part the batch uses, :meth:`_Arrays.zeros`), as a new one is. Arrays of the
+    last batch that the next one does not take are freed at its end; a miss of a large array
+    frees them at once (the batch is of another shape: kept, they would only add to its
+    peak)."""
 
     #: a miss of an array this large (bytes) frees the arrays the batch has not taken
     LARGE = 1 << 20
@@ -144,13 +148,9 @@ class _Pool:
         for key, a in arrays:
             self.free.setdefault(key, []).append(a)
 
-
-_POOL = _Pool()
-
-
-def free_pool() -> None:
-    """Free the arrays kept for the next batch (:data:`_POOL`): a run's last chunk is solved."""
-    _POOL.free = {}
+    def clear(self) -> None:
+        """Free the arrays kept for the next batch (a run's last chunk is solved)."""
+        self.free = {}
 
 
 class _Arrays:
@@ -159,14 +159,13 @@ class _Arrays:
     for Taichi on the CPU, numpy arrays too, which the kernels read and write in place (an
     external array on the CPU is passed by its pointer, as an ndarray is; the same compiled
     kernels): no copy to put an input or to read an output back, and no second zero fill.
-    The Taichi arrays come from :data:`_POOL`. ``keep``: the batch is one chunk of a run
-    (``BatchRequest.slowest_speed``), its arrays are kept for the next; else they are freed
-    with it, as are those of the last batch."""
+    The Taichi arrays come from ``pool`` (an :class:`ArrayPool`) and go back to it for the
+    next batch; None: new ones, freed with the batch."""
 
-    def __init__(self, backend: Backend, keep: bool = False):
+    def __init__(self, backend: Backend, pool: ArrayPool | None = None):
         self.backend = backend
-        self.keep = keep
         self.taichi = backend.name == "taichi"
+        self.pool = pool if self.taichi else None  # the numpy backend's arrays go to the results
         # Taichi kernels on arrays in host memory (numpy), or on ndarrays (device memory)
         self.on_host = not self.taichi or not backend.is_gpu
         self.fdtype = np.float64 if backend.precision == "f64" else np.float32
@@ -181,7 +180,7 @@ class _Arrays:
         """A pooled array of ``shape``, and whether it is new (then zero: an ndarray is filled
         with zeros when made, a new numpy array comes from pages the system gives zeroed)."""
         key = (integer, shape)
-        arr = _POOL.take(self.backend, key)
+        arr = self.pool.take(self.backend, key) if self.pool is not None else None
         new = arr is None
         if new and self.on_host:
             arr = np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
@@ -223,12 +222,12 @@ class _Arrays:
         return arr if self.on_host else arr.to_numpy()
 
     def scratch(self, arr) -> np.ndarray:
-        """``get`` into a host array kept for the next batch (:data:`_POOL`), for what is
-        read within this batch only (it is overwritten by the next)."""
+        """``get`` into a host array kept for the next batch (the pool), for what is read
+        within this batch only (it is overwritten by the next)."""
         if self.on_host:
             return arr
         key = ("host", tuple(int(s) for s in arr.shape))
-        buf = _POOL.take(self.backend, key)
+        buf = self.pool.take(self.backend, key) if self.pool is not None else None
         if buf is None:
             buf = np.empty(key[1], dtype=self.fdtype)
         self.taken.append((key, buf))
@@ -250,9 +249,9 @@ class _Arrays:
         return np.asarray(arr.to_numpy()[index], dtype=float)
 
     def release(self) -> None:
-        """The batch is done: its arrays go to :data:`_POOL` for the next batch."""
-        if self.taichi:
-            _POOL.give_back(self.backend, self.taken if self.keep else [])
+        """The batch is done: its arrays go to the pool for the next batch."""
+        if self.pool is not None:
+            self.pool.give_back(self.backend, self.taken)
         self.taken = []
 
 
@@ -305,14 +304,18 @@ def _speed_groups(train: Train, speeds: np.ndarray) -> tuple[list[Train], np.nda
     return [train.at_speed(float(v)) for v in unique], group_of.astype(np.int32)
 
 
-def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResult:
-    """Run the inter-history iteration for every instance of the request (one chunk)."""
+def solve_batch(req: BatchRequest, backend: Backend, progress=None, pool: ArrayPool | None = None) -> BatchResult:
+    """Run the inter-history iteration for every instance of the request (one chunk).
+
+    ``pool``: the Taichi batch arrays are taken from it and kept in it for the next batch of
+    the run (:class:`ArrayPool`), their time axes padded to ``req.slowest_speed``'s crossing;
+    None: new arrays of the batch's own size, freed with it."""
     if req.acceleration not in ("impedance", "none"):
         raise ValueError(f"acceleration must be 'impedance' or 'none', got {req.acceleration!r}")
     if req.static_correction:
         req.bridge.residual_of(req.rail_index)  # refused before the solve where there is none
     K = _kernels(backend)
-    arr = _Arrays(backend, keep=req.slowest_speed is not None)
+    arr = _Arrays(backend, pool)
     dt = float(req.time_step)
     speeds = np.asarray(req.speeds, float)
     trains, group_of = _speed_groups(req.train, speeds)
@@ -573,8 +576,8 @@ def wheel_passage_maxima(summary: np.ndarray, windows: np.ndarray, n_steps: np.n
 
 def _padded_steps(req: BatchRequest, arr: _Arrays, n_max: int) -> int:
     """The time axis of the batch arrays: the crossing of the run's slowest speed where the
-    request names it and the arrays are Taichi's (pooled), else the batch's longest."""
-    if not arr.taichi or req.slowest_speed is None:
+    request names it and the arrays are Taichi's, pooled, else the batch's longest."""
+    if arr.pool is None or req.slowest_speed is None:
         return n_max
     slowest = plan_crossing(float(req.slowest_speed), float(req.time_step), req.train.length_over_axles,
                             req.bridge.x_extent, req.approach_length)

@@ -883,7 +883,7 @@ def force_change(active: nd, n_steps: nd, force: nd, force_prev: nd, static_load
     the other instances of the batch. The caller compares each group's change with its own
     dynamic part: the static load, which dominates a norm over everything, says nothing
     about whether the dynamic loads have settled. The blocks are those of ``partial``, not
-    of the time axis of ``force`` (which may be longer: :class:`.interhistory._Pool`): under
+    of the time axis of ``force`` (which may be longer: :class:`.interhistory.ArrayPool`): under
     fast math the sum over the blocks is regrouped with their count."""
     n_inst = active.shape[0]
     n_ch = force.shape[2]
