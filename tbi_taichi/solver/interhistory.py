@@ -17,6 +17,7 @@ The passes run as Taichi kernels (:mod:`.kernels`) or in the numpy backend
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -183,7 +184,7 @@ class _Arrays:
         arr = self.pool.take(self.backend, key) if self.pool is not None else None
         new = arr is None
         if new and self.on_host:
-            arr = np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+            arr = _host_zeros(shape, np.int32 if integer else self.fdtype)
         elif new:
             arr = self.ti.ndarray(self.ti.i32 if integer else self.tfloat, shape=shape)
         self.taken.append((key, arr))
@@ -253,6 +254,24 @@ class _Arrays:
         if self.pool is not None:
             self.pool.give_back(self.backend, self.taken)
         self.taken = []
+
+
+def _host_zeros(shape: tuple, dtype) -> np.ndarray:
+    """Zeros in pages of 4 KB: a large array in an anonymous mapping of its own, without the
+    transparent huge pages numpy asks for (``madvise``) on large arrays. On this project's VM
+    a huge page's first touch costs more system time than the same bytes in small pages
+    (docs/performance.md, "Batch arrays in host memory": 3.8 s against 1.2 s at 4 speeds),
+    and the kernels run no slower. Freed with the array (the mapping is its buffer)."""
+    dtype = np.dtype(dtype)
+    n = int(np.prod(shape))
+    if n * dtype.itemsize < _OWN_MAPPING:
+        return np.zeros(shape, dtype)
+    return np.frombuffer(mmap.mmap(-1, n * dtype.itemsize), dtype=dtype, count=n).reshape(shape)
+
+
+#: bytes from which a host batch array gets a mapping of its own (numpy asks for huge pages
+#: from 4 MB)
+_OWN_MAPPING = 1 << 22
 
 
 #: steps over which the impedance step holds the train's feed-through onto the modes: the
