@@ -260,13 +260,15 @@ def _host_zeros(shape: tuple, dtype) -> np.ndarray:
     """Zeros in pages of 4 KB: a large array in an anonymous mapping of its own, without the
     transparent huge pages numpy asks for (``madvise``) on large arrays. On this project's VM
     a huge page's first touch costs more system time than the same bytes in small pages
-    (docs/performance.md, "Batch arrays in host memory": 3.8 s against 1.2 s at 4 speeds),
-    and the kernels run no slower. Freed with the array (the mapping is its buffer)."""
+    (docs/performance.md, "Batch arrays in host memory": 3.9 s against 2.1 s at 4 speeds),
+    and the kernels run no slower. Freed with the array (the mapping is its buffer). Private:
+    ``mmap``'s default on Unix is a shared mapping, which is shared memory (tmpfs pages)."""
     dtype = np.dtype(dtype)
     n = int(np.prod(shape))
     if n * dtype.itemsize < _OWN_MAPPING:
         return np.zeros(shape, dtype)
-    return np.frombuffer(mmap.mmap(-1, n * dtype.itemsize), dtype=dtype, count=n).reshape(shape)
+    private = {"flags": mmap.MAP_PRIVATE} if hasattr(mmap, "MAP_PRIVATE") else {}  # Windows: anonymous, this process's own
+    return np.frombuffer(mmap.mmap(-1, n * dtype.itemsize, **private), dtype=dtype, count=n).reshape(shape)
 
 
 #: bytes from which a host batch array gets a mapping of its own (numpy asks for huge pages
