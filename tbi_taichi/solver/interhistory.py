@@ -193,17 +193,17 @@ class _Arrays:
     def zeros(self, shape, integer=False, used=None):
         """An array of zeros; ``used`` (an index, e.g. ``np.s_[:, :n_max]``): the part the batch
         reads, all the kernels may read (they stop at each instance's n_steps), where the time
-        axis is padded for the pool. A reused array in host memory is refilled over that part
-        only, so that the padding of the first chunks, whose crossings are the shortest, is
-        never touched (each page touched costs its first touch)."""
+        axis is padded for the pool. An array in host memory is filled over that part only, so
+        that the padding of the first chunks, whose crossings are the shortest, is never
+        touched (each page touched costs its first touch). A new one too, though its pages
+        come zeroed: touched first inside the parallel kernels, they cost more system and
+        wall time than touched here (docs/performance.md, "Batch arrays in host memory")."""
         if not self.taichi:
             return np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
         arr, new = self._array(integer, tuple(int(s) for s in shape))
-        if new:
-            pass
-        elif self.on_host and used is not None:
-            arr[used] = 0
-        else:
+        if self.on_host:
+            arr[() if used is None else used] = 0
+        elif not new:  # a new ndarray is filled with zeros when made
             arr.fill(0)
         return arr
 
@@ -260,7 +260,7 @@ def _host_zeros(shape: tuple, dtype) -> np.ndarray:
     """Zeros in pages of 4 KB: a large array in an anonymous mapping of its own, without the
     transparent huge pages numpy asks for (``madvise``) on large arrays. On this project's VM
     a huge page's first touch costs more system time than the same bytes in small pages
-    (docs/performance.md, "Batch arrays in host memory": 3.9 s against 2.1 s at 4 speeds),
+    (docs/performance.md, "Batch arrays in host memory": 5.0 s against 1.9 s at 4 speeds),
     and the kernels run no slower. Freed with the array (the mapping is its buffer). Private:
     ``mmap``'s default on Unix is a shared mapping, which is shared memory (tmpfs pages)."""
     dtype = np.dtype(dtype)
