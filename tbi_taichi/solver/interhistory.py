@@ -17,6 +17,7 @@ The passes run as Taichi kernels (:mod:`.kernels`) or in the numpy backend
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,7 +57,8 @@ class BatchRequest:
     external: ExternalLoads | None = None
     # the run's slowest speed [m/s]: the Taichi batch's time axes and rail-motion window are
     # sized for its crossing, so that every chunk of the run fits the arrays of the one before
-    # (:class:`_Pool`); None: sized for this batch's own crossings
+    # (the :class:`ArrayPool` that solve_batch is given); None, or no pool: sized for this
+    # batch's own crossings
     slowest_speed: float | None = None
     # (n_inst, n_wheelsets, 2) first and last step (inclusive) of each wheelset's passage over
     # the bridge (:func:`tbi_taichi.results.wheelset_passage_steps`): the wheel maxima over
@@ -106,19 +108,22 @@ class BatchResult:
     wheel_passage_max: np.ndarray | None = None
 
 
-class _Pool:
-    """The Taichi ndarrays of the last batch of this process, handed to the next where dtype
-    and shape fit.
+class ArrayPool:
+    """The batch arrays of the last batch solved with this pool, handed to the next where dtype
+    and shape fit. Whoever solves the chunks of a run one after another owns one (the runner:
+    one a run in the process, one a worker process on a cluster), passes it to every
+    :func:`solve_batch` of the run and clears it once the last chunk is solved.
 
     On a VM that gives freed memory back to its host (this project's 2-core machine and CI),
     the first touch of fresh memory costs about 8 s of system time a GB (docs/performance.md,
     "Memory touched fresh"): a chunk of the case study that allocates 2 GB of batch arrays
     pays 16 s before its first kernel. The batch pads its time axes to the run's slowest
     speed (:attr:`BatchRequest.slowest_speed`), so every chunk of a run but a smaller last
-    one fits the arrays of the one before. An array is filled with zeros again when reused,
-    as a new one is. Arrays of the last batch that the next one does not take are freed at
-    its end; a miss of a large array frees them at once (the batch is of another shape: kept,
-    they would only add to its peak)."""
+    one fits the arrays of the one before. An array is filled with zeros again when reused
+    (over the part the batch uses, :meth:`_Arrays.zeros`), as a new one is. Arrays of the
+    last batch that the next one does not take are freed at its end; a miss of a large array
+    frees them at once (the batch is of another shape: kept, they would only add to its
+    peak)."""
 
     #: a miss of an array this large (bytes) frees the arrays the batch has not taken
     LARGE = 1 << 20
@@ -128,7 +133,7 @@ class _Pool:
         self.free: dict[tuple, list] = {}
 
     def take(self, backend: Backend, key: tuple):
-        """A free array of ``key`` (integer, shape), or None."""
+        """A free array of ``key`` (kind, shape), or None."""
         if self.backend is not backend:  # another runtime: its arrays are gone with it
             self.backend, self.free = backend, {}
         found = self.free.get(key)
@@ -144,66 +149,86 @@ class _Pool:
         for key, a in arrays:
             self.free.setdefault(key, []).append(a)
 
-
-_POOL = _Pool()
-
-
-def free_pool() -> None:
-    """Free the ndarrays kept for the next batch (:data:`_POOL`): a run's last chunk is solved."""
-    _POOL.free = {}
+    def clear(self) -> None:
+        """Free the arrays kept for the next batch (a run's last chunk is solved)."""
+        self.free = {}
 
 
 class _Arrays:
-    """Array factory: Taichi ndarrays (device memory, from :data:`_POOL`) or plain numpy
-    arrays (not pooled: the numpy backend hands its arrays to the results). ``keep``: the
-    batch is one chunk of a run (``BatchRequest.slowest_speed``), its ndarrays are kept for
-    the next; else they are freed with it, as are those of the last batch."""
+    """Array factory for the kernels: plain numpy arrays for the numpy backend (not pooled:
+    it hands its arrays to the results); for Taichi on a device, ndarrays in device memory;
+    for Taichi on the CPU, numpy arrays too, which the kernels read and write in place (an
+    external array on the CPU is passed by its pointer, as an ndarray is; the same compiled
+    kernels): no copy to put an input or to read an output back, and no second zero fill.
+    The Taichi arrays come from ``pool`` (an :class:`ArrayPool`) and go back to it for the
+    next batch; None: new ones, freed with the batch."""
 
-    def __init__(self, backend: Backend, keep: bool = False):
+    def __init__(self, backend: Backend, pool: ArrayPool | None = None):
         self.backend = backend
-        self.keep = keep
         self.taichi = backend.name == "taichi"
+        self.pool = pool if self.taichi else None  # the numpy backend's arrays go to the results
+        # Taichi kernels on arrays in host memory (numpy), or on ndarrays (device memory)
+        self.on_host = not self.taichi or not backend.is_gpu
         self.fdtype = np.float64 if backend.precision == "f64" else np.float32
         self.taken: list = []
-        if self.taichi:
+        if self.taichi and not self.on_host:
             import taichi as ti
 
             self.ti = ti
             self.tfloat = ti.f64 if backend.precision == "f64" else ti.f32
 
-    def _ndarray(self, integer: bool, shape: tuple):
+    def _array(self, integer: bool, shape: tuple):
+        """A pooled array of ``shape``, and whether it is new (then zero: an ndarray is filled
+        with zeros when made, a new numpy array comes from pages the system gives zeroed)."""
         key = (integer, shape)
-        arr = _POOL.take(self.backend, key)
-        if arr is None:
+        arr = self.pool.take(self.backend, key) if self.pool is not None else None
+        new = arr is None
+        if new and self.on_host:
+            arr = _host_zeros(shape, np.int32 if integer else self.fdtype)
+        elif new:
             arr = self.ti.ndarray(self.ti.i32 if integer else self.tfloat, shape=shape)
         self.taken.append((key, arr))
-        return arr
+        return arr, new
 
-    def zeros(self, shape, integer=False):
-        if self.taichi:
-            arr = self._ndarray(integer, tuple(int(s) for s in shape))
+    def zeros(self, shape, integer=False, used=None):
+        """An array of zeros; ``used`` (an index, e.g. ``np.s_[:, :n_max]``): the part the batch
+        reads, all the kernels may read (they stop at each instance's n_steps), where the time
+        axis is padded for the pool. An array in host memory is filled over that part only, so
+        that the padding of the first chunks, whose crossings are the shortest, is never
+        touched (each page touched costs its first touch). A new one too, though its pages
+        come zeroed: touched first inside the parallel kernels, they cost more system and
+        wall time than touched here (docs/performance.md, "Batch arrays in host memory")."""
+        if not self.taichi:
+            return np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+        arr, new = self._array(integer, tuple(int(s) for s in shape))
+        if self.on_host:
+            arr[() if used is None else used] = 0
+        elif not new:  # a new ndarray is filled with zeros when made
             arr.fill(0)
-            return arr
-        return np.zeros(shape, dtype=np.int32 if integer else self.fdtype)
+        return arr
 
     def put(self, a, integer=False):
         a = np.ascontiguousarray(a, dtype=np.int32 if integer else self.fdtype)
-        if self.taichi:
-            arr = self._ndarray(integer, tuple(int(s) for s in a.shape))
+        if not self.taichi:
+            return a
+        arr, _ = self._array(integer, tuple(int(s) for s in a.shape))
+        if self.on_host:
+            np.copyto(arr, a)  # the kernels may not write into the caller's array
+        else:
             arr.from_numpy(a)
-            return arr
-        return a
+        return arr
 
     def get(self, arr) -> np.ndarray:
-        return arr.to_numpy() if self.taichi else arr
+        """The array on the host, to read at once (on the CPU the batch's own array)."""
+        return arr if self.on_host else arr.to_numpy()
 
     def scratch(self, arr) -> np.ndarray:
-        """``get`` into a host array kept for the next batch (:data:`_POOL`), for what is
-        read within this batch only (it is overwritten by the next)."""
-        if not self.taichi:
+        """``get`` into a host array kept for the next batch (the pool), for what is read
+        within this batch only (it is overwritten by the next)."""
+        if self.on_host:
             return arr
         key = ("host", tuple(int(s) for s in arr.shape))
-        buf = _POOL.take(self.backend, key)
+        buf = self.pool.take(self.backend, key) if self.pool is not None else None
         if buf is None:
             buf = np.empty(key[1], dtype=self.fdtype)
         self.taken.append((key, buf))
@@ -215,15 +240,40 @@ class _Arrays:
         self.ti.sync()
         return buf
 
-    def host(self, arr) -> np.ndarray:
-        """``get`` as floats of the host (f64): no copy where the array is f64 already."""
-        return np.asarray(self.get(arr), dtype=float)
+    def host(self, arr, index=()) -> np.ndarray:
+        """``arr[index]`` for the results, as floats of the host (f64), in memory of its own
+        (the batch's arrays go back to the pool): copied once, only the part cut out."""
+        if not self.taichi:
+            return np.asarray(arr[index], dtype=float)
+        if self.on_host:
+            return np.array(arr[index], dtype=float)
+        return np.asarray(arr.to_numpy()[index], dtype=float)
 
     def release(self) -> None:
-        """The batch is done: its ndarrays go to :data:`_POOL` for the next batch."""
-        if self.taichi:
-            _POOL.give_back(self.backend, self.taken if self.keep else [])
+        """The batch is done: its arrays go to the pool for the next batch."""
+        if self.pool is not None:
+            self.pool.give_back(self.backend, self.taken)
         self.taken = []
+
+
+def _host_zeros(shape: tuple, dtype) -> np.ndarray:
+    """Zeros in pages of 4 KB: a large array in an anonymous mapping of its own, without the
+    transparent huge pages numpy asks for (``madvise``) on large arrays. On this project's VM
+    a huge page's first touch costs more system time than the same bytes in small pages
+    (docs/performance.md, "Batch arrays in host memory": 5.0 s against 1.9 s at 4 speeds),
+    and the kernels run no slower. Freed with the array (the mapping is its buffer). Private:
+    ``mmap``'s default on Unix is a shared mapping, which is shared memory (tmpfs pages)."""
+    dtype = np.dtype(dtype)
+    n = int(np.prod(shape))
+    if n * dtype.itemsize < _OWN_MAPPING:
+        return np.zeros(shape, dtype)
+    private = {"flags": mmap.MAP_PRIVATE} if hasattr(mmap, "MAP_PRIVATE") else {}  # Windows: anonymous, this process's own
+    return np.frombuffer(mmap.mmap(-1, n * dtype.itemsize, **private), dtype=dtype, count=n).reshape(shape)
+
+
+#: bytes from which a host batch array gets a mapping of its own (numpy asks for huge pages
+#: from 4 MB)
+_OWN_MAPPING = 1 << 22
 
 
 #: steps over which the impedance step holds the train's feed-through onto the modes: the
@@ -275,14 +325,18 @@ def _speed_groups(train: Train, speeds: np.ndarray) -> tuple[list[Train], np.nda
     return [train.at_speed(float(v)) for v in unique], group_of.astype(np.int32)
 
 
-def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResult:
-    """Run the inter-history iteration for every instance of the request (one chunk)."""
+def solve_batch(req: BatchRequest, backend: Backend, progress=None, pool: ArrayPool | None = None) -> BatchResult:
+    """Run the inter-history iteration for every instance of the request (one chunk).
+
+    ``pool``: the Taichi batch arrays are taken from it and kept in it for the next batch of
+    the run (:class:`ArrayPool`), their time axes padded to ``req.slowest_speed``'s crossing;
+    None: new arrays of the batch's own size, freed with it."""
     if req.acceleration not in ("impedance", "none"):
         raise ValueError(f"acceleration must be 'impedance' or 'none', got {req.acceleration!r}")
     if req.static_correction:
         req.bridge.residual_of(req.rail_index)  # refused before the solve where there is none
     K = _kernels(backend)
-    arr = _Arrays(backend, keep=req.slowest_speed is not None)
+    arr = _Arrays(backend, pool)
     dt = float(req.time_step)
     speeds = np.asarray(req.speeds, float)
     trains, group_of = _speed_groups(req.train, speeds)
@@ -321,12 +375,13 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         seg_x0=arr.put(bridge.seg_x0), seg_x1=arr.put(bridge.seg_x1),
         seg_mode=arr.put(bridge.seg_mode, integer=True), seg_coef=arr.put(bridge.seg_coef),
     )
-    q = arr.zeros((n_inst, n_alloc, n_modes))
-    qd = arr.zeros((n_inst, n_alloc, n_modes))
-    qdd = arr.zeros((n_inst, n_alloc, n_modes))
-    load = arr.zeros((n_inst, n_alloc, n_modes))  # the bridge pass's input
-    load_new = arr.zeros((n_inst, n_alloc, n_modes))  # Φᵀ N of the newest vehicle pass
-    force = arr.zeros((n_inst, n_alloc, train.n_inputs))
+    steps = np.s_[:, :n_max]  # the part of a time axis the batch uses (zeros' ``used``)
+    q = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    qd = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    qdd = arr.zeros((n_inst, n_alloc, n_modes), used=steps)
+    load = arr.zeros((n_inst, n_alloc, n_modes), used=steps)  # the bridge pass's input
+    load_new = arr.zeros((n_inst, n_alloc, n_modes), used=steps)  # Φᵀ N of the newest vehicle pass
+    force = arr.zeros((n_inst, n_alloc, train.n_inputs), used=steps)
     # the Taichi vehicle pass's bridge motion under the wheelsets (kernels.rail_motion; zero on
     # the rigid bridge), and the rail table by mode (kernels.mode_table) that it and the modal
     # loads read; the numpy backend builds the motion block by block inside its pass
@@ -336,6 +391,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         if n_alloc > n_max:  # the window of the run's slowest crossing (the longest)
             n_window = max(n_window, rail_windows([req.slowest_speed], [n_alloc], float(bridge.seg_x0[0]),
                                                   float(bridge.seg_x1[-1]), train.wheel_offset, x_front0, dt)[1])
+        # refilled whole: the passes read and write every step of the window that the
+        # crossing reaches, off the bridge too, and the rigid pass reads it as zeros
         d_rail = (arr.put(first, integer=True), arr.zeros((n_inst, train.n_wheels, n_window, 3 * nc)))
         # each car's first step in its wheelsets' windows: the passes after the first resume there
         car_start = np.minimum.reduceat(first, train.car_wheel0, axis=1).astype(np.int32)
@@ -345,16 +402,19 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
                        n_vertical=bridge.n_vertical)
     else:
         by_mode = {}
-    force_prev = arr.zeros((n_inst, n_alloc, train.n_inputs))
-    body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_alloc if hist_cars.size else 1, 6))
+    force_prev = arr.zeros((n_inst, n_alloc, train.n_inputs), used=steps)
+    body_hist = arr.zeros((n_inst, max(hist_cars.size, 1), n_alloc if hist_cars.size else 1, 6),
+                          used=np.s_[:, :, :n_max])
     body_max = arr.zeros((n_inst, train.n_cars, 6))
-    in_registers = train.in_registers
     # flange forces of every wheelset (3D cars with flange contact), read by the wheel summaries
     has_flange = train.flange
-    flange_hist = arr.zeros((n_inst, n_alloc, train.n_wheels) if has_flange else (1, 1, 1))
+    flange_hist = arr.zeros((n_inst, n_alloc, train.n_wheels) if has_flange else (1, 1, 1), used=steps)
     flange_par = arr.put(train.flange_par if has_flange else np.zeros((1, 3)))
     flange_dof = arr.put(train.flange_dof if has_flange else np.zeros((1, 1)), integer=True)
-    mats = {k: arr.put(v, integer=np.issubdtype(v.dtype, np.integer)) for k, v in train.mats.items()}
+    in_registers = train.in_registers
+    # the operators this backend's vehicle pass reads, no more
+    mats = {k: arr.put(train.mats[k], integer=np.issubdtype(train.mats[k].dtype, np.integer))
+            for k in K.operators(in_registers)}  # fmt: skip
     car = dict(
         car_op=arr.put(train.car_op, integer=True), car_wheel0=arr.put(train.car_wheel0, integer=True),
         wheel_offset=arr.put(train.wheel_offset),
@@ -375,8 +435,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
     shapes = arr.put(bridge.point_shapes if bridge.n_modes else np.zeros((n_points, 2, 1)))
     # the deck at the output points, this iteration's against the last (kept or not, the
     # convergence test reads the whole histories)
-    disp = arr.zeros((n_inst, n_alloc, n_points, 2))
-    acc = arr.zeros((n_inst, n_alloc, n_points, 2))
+    disp = arr.zeros((n_inst, n_alloc, n_points, 2), used=steps)
+    acc = arr.zeros((n_inst, n_alloc, n_points, 2), used=steps)
     deck_delta = arr.zeros((n_inst, n_points, 2, 2))
     peak = arr.zeros((n_inst, n_points, 2, 2))
 
@@ -394,7 +454,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
             car["car_op"], car["car_wheel0"], car["wheel_offset"], car["nwheel"],
             mats, nc, int(train.nwheel.max()), in_registers,
             x_front0, dt, force, d_slot, body_hist, body_max,
-            flange_par, flange_dof, flange_hist, has_flange, **rail,
+            flange_par, flange_dof, flange_hist, has_flange, **rail, row_patterns=train.row_patterns,
             **{k: ext_dev[k] for k in ("ext_rail", "car_force") if k in ext_dev},
         )
 
@@ -431,7 +491,8 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         # iteration's deck change is measured from, and the modes the first vehicle pass reads
         bridge_pass(load)
         if req.acceleration == "impedance":
-            impedance = arr.zeros((n_inst, (n_alloc + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3))
+            impedance = arr.zeros((n_inst, (n_alloc + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE, n_modes, 3),
+                                  used=np.s_[:, : (n_max + IMPEDANCE_STRIDE - 1) // IMPEDANCE_STRIDE])
             K.rail_impedance(active, d_speed, d_nsteps, d_group, seg["seg_x0"], seg["seg_x1"], seg["seg_mode"],
                              seg["seg_coef"], car["wheel_offset"], x_front0, dt, arr.put(train.feedthrough()),
                              impedance, IMPEDANCE_STRIDE, nc)
@@ -483,7 +544,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         structure_max = arr.host(smax)
     keep = int(req.keep_histories)
     deck_peak = arr.host(peak)
-    deck_disp = arr.host(disp)[:, :n_max] if keep or req.static_correction else None
+    deck_disp = arr.host(disp, np.s_[:, :n_max]) if keep or req.static_correction else None
     if req.static_correction:
         _correct_deck(req, crossings, train, arr.scratch(force), deck_disp, deck_peak)
     summ = arr.zeros((n_inst, 6))
@@ -507,7 +568,7 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
                                 has_flange)
         out.wheel_passage_max = wheel_passage_maxima(arr.host(ws), windows, n_steps, req.train.static_wheel_loads)
     if has_flange:
-        out.flange_force_max = np.abs(arr.get(flange_hist)).max(axis=(1, 2)).astype(float)
+        out.flange_force_max = np.abs(arr.get(flange_hist)[:, :n_max]).max(axis=(1, 2)).astype(float)
     if req.train.track is not None:  # the linearised contact's tensile time, per wheel
         loss = arr.zeros((n_inst, train.n_wheels, 2, 3))
         K.wheel_loss_time(d_nsteps, force, flange_hist, d_span, dt, loss, nc, has_flange)
@@ -515,13 +576,13 @@ def solve_batch(req: BatchRequest, backend: Backend, progress=None) -> BatchResu
         out.contact_loss_time, out.contact_force_min, out.contact_force_max = loss[..., 0], loss[..., 1], loss[..., 2]
     if keep:
         out.deck_disp = deck_disp
-        out.deck_acc = arr.host(acc)[:, :n_max]
+        out.deck_acc = arr.host(acc, np.s_[:, :n_max])
         if hist_wheels.size:
-            wf = arr.zeros((n_inst, n_alloc, hist_wheels.size, 2, 2))
+            wf = arr.zeros((n_inst, n_alloc, hist_wheels.size, 2, 2), used=steps)
             K.wheel_history(d_nsteps, force, flange_hist, d_span, arr.put(hist_wheels, integer=True), wf, nc, has_flange)
-            out.wheel_force = arr.host(wf)[:, :n_max]
+            out.wheel_force = arr.host(wf, np.s_[:, :n_max])
         if hist_cars.size:
-            out.carbody_acc = arr.host(body_hist)[:, :, :n_max]
+            out.carbody_acc = arr.host(body_hist, np.s_[:, :, :n_max])
     arr.release()
     return out
 
@@ -551,8 +612,8 @@ def wheel_passage_maxima(summary: np.ndarray, windows: np.ndarray, n_steps: np.n
 
 def _padded_steps(req: BatchRequest, arr: _Arrays, n_max: int) -> int:
     """The time axis of the batch arrays: the crossing of the run's slowest speed where the
-    request names it and the arrays are Taichi's (pooled), else the batch's longest."""
-    if not arr.taichi or req.slowest_speed is None:
+    request names it and the arrays are Taichi's, pooled, else the batch's longest."""
+    if arr.pool is None or req.slowest_speed is None:
         return n_max
     slowest = plan_crossing(float(req.slowest_speed), float(req.time_step), req.train.length_over_axles,
                             req.bridge.x_extent, req.approach_length)

@@ -39,6 +39,10 @@ class PackedTrain:
     # per type (k_f, δ, r0), k_f = 0 for a type without; the y DOF of each of its wheelsets
     flange_par: np.ndarray | None = None  # (n_types, 3)
     flange_dof: np.ndarray | None = None  # (n_types, max wheelsets) int32
+    # "R", "Z" → the row pattern of ``mats[name + "_ptr"]``, ``mats[name + "_col"]`` that every
+    # car type shares (:func:`row_pattern`): the Taichi memory kernel's compile-time constants,
+    # taken here from the host's operators, not read back from the device on every pass
+    row_patterns: dict | None = None
 
     @property
     def flange(self) -> bool:
@@ -125,7 +129,7 @@ def stacked_operators(mats: dict, dt: float) -> dict:
     s' = [x, x', x'', u, u', u'', w, z] with w = a0 x + a2 x' + x'' and z = a1 x + x':
     R = [0, 0, 0, Kp, Cp, Mp, M, C], its rows in the order ``A_perm`` of
     :func:`decoupled_blocks`, and A's two diagonal blocks in that order, ``A_b0`` and ``A_b1``
-    (a zero 1 × 1 where there is one block). The numpy backend reads W.
+    (a zero 1 × 1 where there is one block). The numpy backend reads W (dense).
     """
     a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
     A, AM, AC = mats["A"], mats["AM"], mats["AC"]
@@ -198,6 +202,14 @@ def sparse_rows(M: np.ndarray, union: bool = False) -> dict:
     return dict(ptr=ptr, col=col, val=val)
 
 
+def row_pattern(ptr: np.ndarray, col: np.ndarray) -> tuple:
+    """The row-compressed pattern that every car type shares (:func:`sparse_rows` with
+    ``union``), as (first nonzero, columns) a row: compile-time constants of the Taichi
+    kernel (:func:`.kernels.vehicle_pass`)."""
+    ptr, col = np.asarray(ptr), np.asarray(col)
+    return tuple((int(ptr[0, r]), tuple(int(k) for k in col[0, ptr[0, r]:ptr[0, r + 1]])) for r in range(ptr.shape[1] - 1))
+
+
 def _check_yaw_rates(car: LinearCar) -> None:
     """The rail's yaw input is the slope of the alignment: its rate is carried (the stored
     second derivative), its second rate is not (the third derivative is not stored), so no
@@ -261,7 +273,9 @@ def pack_train(trains: list[Train] | Train, dt: float) -> PackedTrain:
         body_force[t, : car.n_free] = car.body_force_rows
     mm = lambda a, b: np.einsum("tab,tbc->tac", a, b)  # noqa: E731
     mats["Fa"], mats["Fy"] = mm(mats["A"], body_force), mm(mats["Minv"], body_force)
-    for name in ("W", "R", "Z", "body_acc", "Fa"):
+    # row-compressed where the Taichi memory kernel reads them so (W, dense, only the numpy
+    # backend reads: the kernel takes R and A's blocks instead)
+    for name in ("R", "Z", "body_acc", "Fa"):
         mats.update({f"{name}_{k}": v for k, v in sparse_rows(mats[name], union=name in ("R", "Z")).items()})
     mats["roll_scale"] = np.array([0.5 / c.contact_semi_span if c.rail_inputs == 4 else 0.0 for c in reps])
     flange_par, flange_dof = _flange_arrays(reps, dt)
@@ -277,6 +291,7 @@ def pack_train(trains: list[Train] | Train, dt: float) -> PackedTrain:
         semi_span=np.concatenate([np.full(c.n_wheels, c.contact_semi_span) for c in first.cars]).astype(float),
         flange_par=flange_par,
         flange_dof=flange_dof,
+        row_patterns={name: row_pattern(mats[f"{name}_ptr"], mats[f"{name}_col"]) for name in ("R", "Z")},
     )
 
 
