@@ -249,3 +249,31 @@ def test_a_pass_resumed_where_the_cars_reach_the_bridge_equals_one_from_rest(tai
     for name in ("force", "body_hist", "body_max"):
         np.testing.assert_array_equal(resumed[name], from_rest["moving"][name], err_msg=name)
     assert not np.array_equal(from_rest["moving"]["force"], from_rest["rigid"]["force"])
+
+
+@pytest.mark.parametrize("block", [4, None], ids=["blocks-of-4-modes", "one-block"])
+def test_modal_load_in_blocks_and_with_the_vertical_modes_apart_equals_the_twin(taichi_cpu, bridge, train_3d, block):
+    """The Taichi modal loads summed a block of modes a thread (several blocks here: the
+    bridge's modes in blocks of 4, a block boundary inside the vertical-only modes or not) and
+    with the modes that move the rail in z alone taking their z cubic only, against the numpy
+    twin's products over every component of every mode: to round-off."""
+    from tbi_taichi.solver import kernels
+
+    args = _pass_arrays(train_3d, bridge)
+    pb = pack_bridge(bridge, 0, 4)
+    n_modes = args["q"].shape[2]
+    assert 0 < pb.n_vertical < n_modes and n_modes > 4  # both kinds of mode, several blocks of 4
+    numpy_kernels.vehicle_pass(**args)
+    force = np.nan_to_num(args["force"])
+    twin = np.full(args["q"].shape, np.nan)
+    numpy_kernels.modal_load(args["active"], args["speed"], args["n_steps"], args["seg_x0"], args["seg_x1"],
+                             args["seg_mode"], args["seg_coef"], args["wheel_offset"], args["x_front0"], DT, force,
+                             twin, 4)  # fmt: skip
+    load = np.full(args["q"].shape, np.nan)
+    coef = kernels.mode_table(args["seg_mode"], args["seg_coef"], n_modes)
+    kernels._modal_load(args["active"], args["speed"], args["n_steps"], args["seg_x0"], args["seg_x1"], coef,
+                        args["wheel_offset"], args["x_front0"], DT, force, load, 4, pb.n_vertical,
+                        block or kernels.mode_block(n_modes))  # fmt: skip
+    np.testing.assert_array_equal(np.isnan(load), np.isnan(twin))
+    scale = np.nanmax(np.abs(twin))
+    assert scale > 0.0 and np.nanmax(np.abs(load - twin)) <= 1e-12 * scale
